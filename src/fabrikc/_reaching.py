@@ -1,0 +1,520 @@
+"""Compiled FABRIKc solver: the reaching phases (Section III), the limit-aware
+variant, the damped Gauss–Newton finish and the restart driver.
+
+See ``_kernels`` for the joint-chain layout (J, D, l, L, S arrays).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._kernels import (
+    METHOD_FABRIKC,
+    _angle,
+    _clamp_cone,
+    _clamp_two_cones,
+    _clip,
+    angles_from_chain,
+    cfg_from_params,
+    chain_from_params,
+    chain_layout,
+    link_factor,
+    params_from_cfg,
+)
+
+# Above this θ the virtual link (eq. 3) is evaluated at the cap instead (the
+# plain paper method has no limits and would otherwise reach tan(π/2)).
+_LINK_CAP = math.radians(179.0)
+
+# Stall detection: every _WINDOW iterations of one run, the error must have
+# fallen below _RHO times its value at the window's start.
+_WINDOW = 8
+_RHO = 0.5
+# Damped Gauss–Newton finish: at most this many steps per attempt.
+_POLISH_STEPS = 12
+
+
+@njit(cache=True)
+def forward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D):
+    """Forward reaching phase (Section III, eqs. 5, 7, 3, 9, 10; Fig. 3b–f).
+
+    The tip is put on the target (p_ne = p*, ẑ_ne = ẑ*) and the chain is pulled
+    back segment by segment towards the old joints; the base drifts. With
+    ``limited`` the free normal of every joint is clamped into the cone of its
+    bending limit around the fixed normal. A prismatic (or any variable) gap
+    takes the length that leaves the next joint where it was (Section IV-B);
+    the base gap takes the length that corrects the drift along the base axis
+    (Fig. 7b).
+    """
+    m = th.shape[0]
+    if has_dir:
+        D[m, 0] = tz[0]
+        D[m, 1] = tz[1]
+        D[m, 2] = tz[2]
+    else:
+        ux = tp[0] - J[m - 1, 0]
+        uy = tp[1] - J[m - 1, 1]
+        uz = tp[2] - J[m - 1, 2]
+        un = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if un > 1e-300:
+            D[m, 0] = ux / un
+            D[m, 1] = uy / un
+            D[m, 2] = uz / un
+    if gmax[m] > gmin[m]:
+        a = (tp[0] - J[m - 1, 0]) * D[m, 0] + (tp[1] - J[m - 1, 1]) * D[m, 1] + (tp[2] - J[m - 1, 2]) * D[m, 2]
+        S[m] = _clip(a - l[m - 1], gmin[m], gmax[m])
+    qx = tp[0] - S[m] * D[m, 0]
+    qy = tp[1] - S[m] * D[m, 1]
+    qz = tp[2] - S[m] * D[m, 2]
+    for k in range(m - 1, -1, -1):
+        ex = D[k + 1, 0]
+        ey = D[k + 1, 1]
+        ez = D[k + 1, 2]
+        if Lmax[k] > Lmin[k]:  # extensible: the length that keeps the joint's depth
+            g = link_factor(min(th[k], _LINK_CAP))
+            ldes = (qx - J[k, 0]) * ex + (qy - J[k, 1]) * ey + (qz - J[k, 2]) * ez
+            L[k] = _clip(ldes / g, Lmin[k], Lmax[k])
+            l[k] = L[k] * g
+        jx = qx - l[k] * ex  # eq. (5)
+        jy = qy - l[k] * ey
+        jz = qz - l[k] * ez
+        if k > 0:
+            ux = jx - J[k - 1, 0]  # eqs. (9), (10)
+            uy = jy - J[k - 1, 1]
+            uz = jz - J[k - 1, 2]
+            un = math.sqrt(ux * ux + uy * uy + uz * uz)
+            if un > 1e-300:
+                ux /= un
+                uy /= un
+                uz /= un
+            else:
+                ux, uy, uz = ex, ey, ez
+            if limited:
+                if k == 1:
+                    ux, uy, uz = _clamp_two_cones(
+                        ux, uy, uz, ex, ey, ez, bmax[k], D[0, 0], D[0, 1], D[0, 2], bmax[0]
+                    )
+                else:
+                    ux, uy, uz = _clamp_cone(ux, uy, uz, ex, ey, ez, bmax[k])
+        else:
+            ux = D[0, 0]
+            uy = D[0, 1]
+            uz = D[0, 2]
+        t = _angle(ux, uy, uz, ex, ey, ez)  # eq. (7)
+        th[k] = t
+        l[k] = L[k] * link_factor(min(t, _LINK_CAP))  # eq. (3)
+        J[k, 0] = qx - l[k] * ex  # eq. (5)
+        J[k, 1] = qy - l[k] * ey
+        J[k, 2] = qz - l[k] * ez
+        if k > 0:
+            D[k, 0] = ux
+            D[k, 1] = uy
+            D[k, 2] = uz
+        bx = J[k, 0] - l[k] * ux
+        by = J[k, 1] - l[k] * uy
+        bz = J[k, 2] - l[k] * uz
+        if k > 0:
+            if gmax[k] > gmin[k]:
+                a = (bx - J[k - 1, 0]) * ux + (by - J[k - 1, 1]) * uy + (bz - J[k - 1, 2]) * uz
+                S[k] = _clip(a - l[k - 1], gmin[k], gmax[k])
+            qx = bx - S[k] * ux
+            qy = by - S[k] * uy
+            qz = bz - S[k] * uz
+        elif gmax[0] > gmin[0]:
+            a = (bx - base[0, 3]) * D[0, 0] + (by - base[1, 3]) * D[0, 1] + (bz - base[2, 3]) * D[0, 2]
+            S[0] = _clip(a, gmin[0], gmax[0])
+
+
+@njit(cache=True)
+def backward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D):
+    """Backward reaching phase (Section III, eqs. 4, 7, 3, 11, 12; Fig. 3g–i).
+
+    The base goes back to the robot's base and the chain is pushed out towards
+    the joints of the forward phase; the last normal is ẑ* (exact tip direction).
+    With ``limited``, the free normal is clamped into its bending cone and, for
+    the second-to-last joint, also into the cone of the last one around ẑ*, so
+    the last segment's limit holds too. Returns the tip position: after this
+    phase the chain is exactly the forward kinematics of (θ, δ, L, S).
+    """
+    m = th.shape[0]
+    bx = base[0, 3] + S[0] * D[0, 0]
+    by = base[1, 3] + S[0] * D[0, 1]
+    bz = base[2, 3] + S[0] * D[0, 2]
+    px = bx
+    py = by
+    pz = bz
+    for k in range(m):
+        dx = D[k, 0]
+        dy = D[k, 1]
+        dz = D[k, 2]
+        if Lmax[k] > Lmin[k]:
+            g = link_factor(min(th[k], _LINK_CAP))
+            ldes = (J[k, 0] - bx) * dx + (J[k, 1] - by) * dy + (J[k, 2] - bz) * dz
+            L[k] = _clip(ldes / g, Lmin[k], Lmax[k])
+            l[k] = L[k] * g
+        jx = bx + l[k] * dx  # eq. (4)
+        jy = by + l[k] * dy
+        jz = bz + l[k] * dz
+        if k < m - 1:
+            ux = J[k + 1, 0] - jx  # eqs. (11), (12)
+            uy = J[k + 1, 1] - jy
+            uz = J[k + 1, 2] - jz
+        elif has_dir:
+            ux = tz[0]
+            uy = tz[1]
+            uz = tz[2]
+        else:
+            ux = tp[0] - jx
+            uy = tp[1] - jy
+            uz = tp[2] - jz
+        un = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if un > 1e-300:
+            ux /= un
+            uy /= un
+            uz /= un
+        else:
+            ux, uy, uz = dx, dy, dz
+        if limited:
+            if k == m - 2 and has_dir:
+                ux, uy, uz = _clamp_two_cones(ux, uy, uz, dx, dy, dz, bmax[k], tz[0], tz[1], tz[2], bmax[k + 1])
+            else:
+                ux, uy, uz = _clamp_cone(ux, uy, uz, dx, dy, dz, bmax[k])
+        t = _angle(dx, dy, dz, ux, uy, uz)  # eq. (7)
+        th[k] = t
+        l[k] = L[k] * link_factor(min(t, _LINK_CAP))  # eq. (3)
+        J[k, 0] = bx + l[k] * dx  # eq. (4)
+        J[k, 1] = by + l[k] * dy
+        J[k, 2] = bz + l[k] * dz
+        D[k + 1, 0] = ux
+        D[k + 1, 1] = uy
+        D[k + 1, 2] = uz
+        ex = J[k, 0] + l[k] * ux
+        ey = J[k, 1] + l[k] * uy
+        ez = J[k, 2] + l[k] * uz
+        g = k + 1
+        if gmax[g] > gmin[g]:
+            if k < m - 1:
+                a = (J[k + 1, 0] - ex) * ux + (J[k + 1, 1] - ey) * uy + (J[k + 1, 2] - ez) * uz
+                S[g] = _clip(a - l[k + 1], gmin[g], gmax[g])
+            else:
+                a = (tp[0] - ex) * ux + (tp[1] - ey) * uy + (tp[2] - ez) * uz
+                S[g] = _clip(a, gmin[g], gmax[g])
+        bx = ex + S[g] * ux
+        by = ey + S[g] * uy
+        bz = ez + S[g] * uz
+        px = bx
+        py = by
+        pz = bz
+    return px, py, pz
+
+
+# ---------------------------------------------------------------------------
+# Damped Gauss–Newton finish on the same model.
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax):
+    """Variables -> (θ, δ, L, S). Bending as the vector b = θ(cos δ, sin δ), smooth at θ = 0."""
+    for k in range(nb):
+        bx = x[2 * k]
+        by = x[2 * k + 1]
+        t = math.sqrt(bx * bx + by * by)
+        if t > bmax[k]:  # project onto the limit disc
+            x[2 * k] = bx * bmax[k] / t
+            x[2 * k + 1] = by * bmax[k] / t
+            t = bmax[k]
+        th[k] = t
+        if t > 0.0:
+            de[k] = math.atan2(by, bx)
+    o = 2 * nb
+    for q in range(ext.shape[0]):
+        k = ext[q]
+        x[o + q] = _clip(x[o + q], Lmin[k], Lmax[k])
+        L[k] = x[o + q]
+    o += ext.shape[0]
+    for q in range(var.shape[0]):
+        g = var[q]
+        x[o + q] = _clip(x[o + q], gmin[g], gmax[g])
+        S[g] = x[o + q]
+
+
+@njit(cache=True)
+def _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r):
+    """Tip position residual r = p(x) - p*; returns (|r|, feasible)."""
+    _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax)
+    px, py, pz = chain_from_params(base, th, de, L, S, l, J, D, has_dir, tz[0], tz[1], tz[2], R)
+    r[0] = px - tp[0]
+    r[1] = py - tp[1]
+    r[2] = pz - tp[2]
+    m = th.shape[0]
+    feasible = True
+    if has_dir and th[m - 1] > bmax[m - 1] + 1e-12:
+        feasible = False
+    return math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), feasible
+
+
+@njit(cache=True)
+def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, max_steps, l, J, D, R):
+    """Damped Gauss–Newton (Levenberg–Marquardt) on the tip position, from (θ, δ, L, S).
+
+    With a target direction the last continuum segment is not a variable: its
+    θ, δ follow from ẑ* (as in the backward phase), so the direction stays exact.
+    Steps are projected into the limits; a step that would bend the last segment
+    past its limit, or that does not lower the error, is refused and damped.
+    Updates (θ, δ, L, S) in place to the best point; returns (error, steps).
+    """
+    m = th.shape[0]
+    nb = m - 1 if has_dir else m
+    n_ext = 0
+    for k in range(m):
+        if Lmax[k] > Lmin[k]:
+            n_ext += 1
+    ext = np.empty(n_ext, dtype=np.int64)
+    q = 0
+    for k in range(m):
+        if Lmax[k] > Lmin[k]:
+            ext[q] = k
+            q += 1
+    n_var = 0
+    for g in range(m + 1):
+        if gmax[g] > gmin[g]:
+            n_var += 1
+    var = np.empty(n_var, dtype=np.int64)
+    q = 0
+    for g in range(m + 1):
+        if gmax[g] > gmin[g]:
+            var[q] = g
+            q += 1
+    nx = 2 * nb + n_ext + n_var
+    x = np.empty(nx)
+    for k in range(nb):
+        x[2 * k] = th[k] * math.cos(de[k])
+        x[2 * k + 1] = th[k] * math.sin(de[k])
+    for q in range(n_ext):
+        x[2 * nb + q] = L[ext[q]]
+    for q in range(n_var):
+        x[2 * nb + n_ext + q] = S[var[q]]
+    r = np.empty(3)
+    r2 = np.empty(3)
+    jac = np.empty((3, nx))
+    xt = np.empty(nx)
+    err, feasible = _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r)
+    if nx == 0 or not feasible:
+        return err, 0
+    scale = 1.0
+    for k in range(m):
+        scale = max(scale, Lmax[k])
+    mu = 1e-4
+    steps = 0
+    while steps < max_steps and err > tol:
+        steps += 1
+        # forward-difference Jacobian of the tip position
+        for j in range(nx):
+            h = 1e-7 if j < 2 * nb else 1e-7 * scale
+            for i in range(nx):
+                xt[i] = x[i]
+            xt[j] += h
+            _residual(xt, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r2)
+            hj = xt[j] - x[j]  # the projection may have shortened the step
+            if hj == 0.0:
+                xt[j] = x[j] - h
+                _residual(xt, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r2)
+                hj = xt[j] - x[j]
+            for i in range(3):
+                jac[i, j] = (r2[i] - r[i]) / hj if hj != 0.0 else 0.0
+        # min-norm damped step: dx = -Jᵀ (J Jᵀ + λ I)^-1 r
+        a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+        for j in range(nx):
+            a00 += jac[0, j] * jac[0, j]
+            a01 += jac[0, j] * jac[1, j]
+            a02 += jac[0, j] * jac[2, j]
+            a11 += jac[1, j] * jac[1, j]
+            a12 += jac[1, j] * jac[2, j]
+            a22 += jac[2, j] * jac[2, j]
+        lam = mu * (a00 + a11 + a22) / 3.0 + 1e-300
+        a00 += lam
+        a11 += lam
+        a22 += lam
+        c00 = a11 * a22 - a12 * a12
+        c01 = a02 * a12 - a01 * a22
+        c02 = a01 * a12 - a02 * a11
+        c11 = a00 * a22 - a02 * a02
+        c12 = a01 * a02 - a00 * a12
+        c22 = a00 * a11 - a01 * a01
+        det = a00 * c00 + a01 * c01 + a02 * c02
+        if not (abs(det) > 0.0):
+            break
+        y0 = (c00 * r[0] + c01 * r[1] + c02 * r[2]) / det
+        y1 = (c01 * r[0] + c11 * r[1] + c12 * r[2]) / det
+        y2 = (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
+        for j in range(nx):
+            xt[j] = x[j] - (jac[0, j] * y0 + jac[1, j] * y1 + jac[2, j] * y2)
+        e2, ok = _residual(xt, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r2)
+        if ok and e2 < err:
+            for j in range(nx):
+                x[j] = xt[j]
+            for i in range(3):
+                r[i] = r2[i]
+            err = e2
+            mu = max(mu * 0.2, 1e-12)
+        else:
+            mu *= 8.0
+            if mu > 1e6:
+                break
+    _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r)
+    return err, steps
+
+
+# ---------------------------------------------------------------------------
+# Driver.
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _lcg(state):
+    """One step of a 64-bit LCG (wrapping int64); returns (state, uniform in [0, 1))."""
+    state = state * 6364136223846793005 + 1442695040888963407
+    return state, ((state >> 11) & 0x1FFFFFFFFFFFFF) / 9007199254740992.0
+
+
+@njit(cache=True)
+def _seed_start(restart, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S):
+    """A deterministic, diverse start inside the limits for restart number ``restart``."""
+    state = np.int64(0x5DEECE66D) + np.int64(restart) * np.int64(0x9E3779B97F4A7C15 >> 1)
+    for _ in range(3):
+        state, _u = _lcg(state)
+    m = th.shape[0]
+    for k in range(m):
+        state, u = _lcg(state)
+        th[k] = bmax[k] * math.sqrt(u)
+        state, u = _lcg(state)
+        de[k] = 2.0 * math.pi * u - math.pi
+        state, u = _lcg(state)
+        L[k] = Lmin[k] + u * (Lmax[k] - Lmin[k])
+    for g in range(m + 1):
+        state, u = _lcg(state)
+        S[g] = gmin[g] + u * (gmax[g] - gmin[g])
+
+
+@njit(cache=True)
+def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist):
+    """Solve one target. Returns (cfg (n, 3), info) with info =
+    [iterations, chain position error, restarts, polish steps, history length].
+
+    ``hist`` (length ≥ 0) receives the error before the first and after every
+    reaching iteration, as far as it has room.
+    """
+    n = table.shape[0]
+    m, cidx, gap_of, gmin, gmax = chain_layout(table)
+    limited = method == METHOD_FABRIKC
+    bmax = np.empty(m)
+    Lmin = np.empty(m)
+    Lmax = np.empty(m)
+    for k in range(m):
+        bmax[k] = table[cidx[k], 3]
+        Lmin[k] = table[cidx[k], 1]
+        Lmax[k] = table[cidx[k], 2]
+    th = np.zeros(m)
+    de = np.zeros(m)
+    L = np.zeros(m)
+    S = np.zeros(m + 1)
+    l = np.zeros(m)
+    J = np.zeros((m, 3))
+    D = np.zeros((m + 1, 3))
+    R = np.empty((3, 3))
+    params_from_cfg(table, init_cfg, cidx, gap_of, gmin, gmax, th, de, L, S)
+    if limited:
+        for k in range(m):
+            th[k] = min(th[k], bmax[k])
+    px, py, pz = chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
+    err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)
+    nh = hist.shape[0]
+    if nh > 0:
+        hist[0] = err
+    n_hist = 1 if nh > 0 else 0
+    best_err = err
+    best_D = D.copy()
+    best_L = L.copy()
+    best_S = S.copy()
+    it = 0
+    restarts = 0
+    polish_steps = 0
+    if m == 0:
+        # Only straight segments: the tip moves along the base axis.
+        if gmax[0] > gmin[0]:
+            a = (tp[0] - base[0, 3]) * D[0, 0] + (tp[1] - base[1, 3]) * D[0, 1] + (tp[2] - base[2, 3]) * D[0, 2]
+            S[0] = _clip(a, gmin[0], gmax[0])
+        best_S[0] = S[0]
+    else:
+        window_err = err
+        run_it = 0
+        while err > tol and it < max_iter:
+            forward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
+            px, py, pz = backward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
+            it += 1
+            run_it += 1
+            err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)
+            if n_hist < nh:
+                hist[n_hist] = err
+                n_hist += 1
+            if not limited or err < best_err:
+                best_err = err
+                best_D[:, :] = D
+                best_L[:] = L
+                best_S[:] = S
+            if not limited or err <= tol or run_it % _WINDOW != 0:
+                continue
+            if err <= _RHO * window_err:
+                window_err = err
+                continue
+            # Stalled: finish the best shape so far with damped Gauss–Newton ...
+            angles_from_chain(base, best_D, th, de, R)
+            L[:] = best_L
+            S[:] = best_S
+            e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
+            it += steps
+            polish_steps += steps
+            if e2 < best_err:
+                best_err = e2
+                best_D[:, :] = D
+                best_L[:] = L
+                best_S[:] = S
+            if e2 <= tol:
+                err = e2
+                break
+            # ... and when that fails, restart from a seeded start inside the limits.
+            restarts += 1
+            _seed_start(restarts, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S)
+            px, py, pz = chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
+            err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)
+            window_err = err
+            run_it = 0
+        # Finish a run that ended on the iteration bound near the target.
+        if limited and best_err > tol:
+            angles_from_chain(base, best_D, th, de, R)
+            L[:] = best_L
+            S[:] = best_S
+            e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
+            polish_steps += steps
+            it += steps
+            if e2 < best_err:
+                best_err = e2
+                best_D[:, :] = D
+                best_L[:] = L
+                best_S[:] = S
+    # Configuration of the best chain: θ, δ from its directions (eqs. 6, 7, 13).
+    params_from_cfg(table, init_cfg, cidx, gap_of, gmin, gmax, th, de, L, S)  # δ for straight segments
+    angles_from_chain(base, best_D, th, de, R)
+    cfg = np.empty((n, 3))
+    cfg_from_params(table, cidx, gap_of, gmin, gmax, th, de, best_L, best_S, cfg)
+    info = np.empty(5)
+    info[0] = it
+    info[1] = best_err
+    info[2] = restarts
+    info[3] = polish_steps
+    info[4] = n_hist
+    return cfg, info

@@ -1,0 +1,241 @@
+"""Python API of the solver: :func:`solve`, :func:`forward` and their results."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, get_args
+
+import numpy as np
+import numpy.typing as npt
+
+from ._errors import InputError, UnreachableTarget
+from ._kernels import METHOD_FABRIKC, METHOD_PAPER, forward_frames
+from ._model import Configuration, Robot
+from ._reaching import solve_kernel
+
+__all__ = [
+    "Method",
+    "SolveResult",
+    "ForwardResult",
+    "forward",
+    "solve",
+    "DEFAULT_TOL",
+    "DEFAULT_MAX_ITER",
+    "DIRECTION_TOL",
+]
+
+#: ``"fabrikc"``: limits inside the phases, stall escape, Gauss–Newton finish (default).
+#: ``"paper"``: the plain algorithm of Section III, limits checked only afterwards.
+Method = Literal["fabrikc", "paper"]
+_METHOD_CODE = {"fabrikc": METHOD_FABRIKC, "paper": METHOD_PAPER}
+
+DEFAULT_TOL = 1e-3
+#: Iteration bound: reaching iterations plus Gauss–Newton steps, over all restarts.
+DEFAULT_MAX_ITER = 1000
+#: A solution's tip direction must be within this angle (radians) of the target's.
+DIRECTION_TOL = 1e-6
+
+
+@dataclass(frozen=True, slots=True)
+class ForwardResult:
+    """Forward kinematics of a configuration.
+
+    Attributes:
+        frames: Homogeneous frames in world coordinates, shape (n+1, 4, 4): index 0
+            is the base, index i the end of segment i-1 (i = 1..n).
+    """
+
+    frames: np.ndarray
+
+    @property
+    def tip(self) -> np.ndarray:
+        """The tip frame, shape (4, 4)."""
+        return self.frames[-1]
+
+    @property
+    def tip_position(self) -> np.ndarray:
+        """Tip position p_ne, shape (3,), robot units."""
+        return self.frames[-1, :3, 3]
+
+    @property
+    def tip_direction(self) -> np.ndarray:
+        """Tip pointing direction ẑ_ne (unit), shape (3,)."""
+        return self.frames[-1, :3, 2]
+
+
+@dataclass(frozen=True, slots=True)
+class SolveResult:
+    """The outcome of :func:`solve`, verified by independent forward kinematics.
+
+    Attributes:
+        converged: True only if the forward kinematics of ``configuration`` puts the
+            tip within ``tol`` of the target position, within :data:`DIRECTION_TOL`
+            of the target direction (when one was given), and every θ and length
+            is inside the robot's limits.
+        iterations: Reaching iterations plus Gauss–Newton steps used.
+        position_error: |p_tip - p*| of ``configuration``, robot units.
+        direction_error: Angle between tip and target directions, radians
+            (0.0 when the target has no direction).
+        configuration: The returned configuration (the best one seen).
+        tip_position, tip_direction: Tip pose of ``configuration``, shape (3,).
+        within_limits: Whether every θ and length is inside its limits.
+        restarts: Seeded restarts used (method ``"fabrikc"``).
+        history: Position error before the first and after every reaching
+            iteration, when requested (``history=True``), else ``None``.
+    """
+
+    converged: bool
+    iterations: int
+    position_error: float
+    direction_error: float
+    configuration: Configuration
+    tip_position: np.ndarray
+    tip_direction: np.ndarray
+    within_limits: bool
+    restarts: int
+    method: str
+    history: np.ndarray | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON solution object of the CLI."""
+        return {
+            "converged": self.converged,
+            "iterations": self.iterations,
+            "position_error": self.position_error,
+            "direction_error": self.direction_error,
+            "within_limits": self.within_limits,
+            "restarts": self.restarts,
+            "method": self.method,
+            "configuration": self.configuration.to_list(),
+            "tip": {"position": self.tip_position.tolist(), "direction": self.tip_direction.tolist()},
+        }
+
+
+def _vector3(value: npt.ArrayLike, what: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be 3 numbers, got {value!r}") from None
+    if arr.shape != (3,):
+        raise InputError(f"{what} must be 3 numbers, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{what} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def _unit3(value: npt.ArrayLike, what: str) -> np.ndarray:
+    arr = _vector3(value, what)
+    norm = math.sqrt(float(arr @ arr))
+    if not norm > 1e-12:
+        raise InputError(f"{what} must be non-zero, got {arr.tolist()}")
+    return arr / norm
+
+
+def _as_configuration(robot: Robot, configuration: Any) -> Configuration:
+    if isinstance(configuration, Configuration):
+        if configuration.robot is not robot and configuration.robot != robot:
+            raise InputError("configuration belongs to another robot", location="configuration")
+        return configuration
+    if isinstance(configuration, list) and (not configuration or isinstance(configuration[0], dict)):
+        return Configuration.from_list(robot, configuration)
+    return Configuration.from_array(robot, configuration)
+
+
+def forward(robot: Robot, configuration: Configuration | Sequence[dict[str, Any]] | npt.ArrayLike) -> ForwardResult:
+    """Forward kinematics, eqs. (1)–(2), of every segment end.
+
+    Args:
+        robot: The robot.
+        configuration: A :class:`Configuration`, the JSON ``configuration`` list,
+            or an (n, 3) array of rows ``[theta, delta, length]``.
+    """
+    cfg = _as_configuration(robot, configuration)
+    frames = forward_frames(robot.table, robot.base, cfg.as_array())
+    frames.setflags(write=False)
+    return ForwardResult(frames)
+
+
+def solve(
+    robot: Robot,
+    position: npt.ArrayLike,
+    direction: npt.ArrayLike | None = None,
+    *,
+    initial: Configuration | Sequence[dict[str, Any]] | npt.ArrayLike | None = None,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    method: Method = "fabrikc",
+    history: bool = False,
+    strict: bool = False,
+) -> SolveResult:
+    """Solve the inverse kinematics for a tip position and pointing direction.
+
+    Args:
+        robot: The robot.
+        position: Target tip position p*, shape (3,), robot units (world frame).
+        direction: Target tip direction ẑ*, shape (3,), normalized here; ``None``
+            leaves the tip direction free (position-only target).
+        initial: Start configuration (the robot's current pose); default straight.
+        tol: Position tolerance ε, robot units (> 0).
+        max_iter: Bound on reaching iterations plus Gauss–Newton steps (k_max).
+        method: ``"fabrikc"`` (default) or ``"paper"``.
+        history: Record the error per iteration in ``SolveResult.history``.
+        strict: Raise :class:`UnreachableTarget` instead of returning a
+            non-converged result.
+    """
+    p = _vector3(position, "target position")
+    has_dir = direction is not None
+    z = _unit3(direction, "target direction") if has_dir else np.zeros(3)
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise InputError(f"tol must be a positive number, got {tol!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 0:
+        raise InputError(f"max_iter must be a non-negative integer, got {max_iter!r}")
+    code = _METHOD_CODE.get(method)
+    if code is None:
+        raise InputError(f"unknown method {method!r} (one of {', '.join(get_args(Method))})")
+    init = robot.straight() if initial is None else _as_configuration(robot, initial)
+    hist = np.empty(int(max_iter) + 1 if history else 0)
+    cfg_arr, info = solve_kernel(robot.table, robot.base, p, z, has_dir, init.as_array(), float(tol), int(max_iter), code, hist)
+    return _verified(robot, p, z if has_dir else None, cfg_arr, info, float(tol), method, hist[: int(info[4])] if history else None, strict)
+
+
+def _verified(
+    robot: Robot,
+    p: np.ndarray,
+    z: np.ndarray | None,
+    cfg_arr: np.ndarray,
+    info: np.ndarray,
+    tol: float,
+    method: str,
+    hist: np.ndarray | None,
+    strict: bool,
+) -> SolveResult:
+    """Check a returned configuration by independent forward kinematics."""
+    frames = forward_frames(robot.table, robot.base, cfg_arr)
+    tip_p = frames[-1, :3, 3].copy()
+    tip_z = frames[-1, :3, 2].copy()
+    pos_err = float(np.linalg.norm(tip_p - p))
+    dir_err = 0.0
+    if z is not None:
+        cross = np.linalg.norm(np.cross(tip_z, z))
+        dir_err = float(math.atan2(cross, float(tip_z @ z)))
+    config = Configuration.from_array(robot, cfg_arr)
+    limits_ok = config.within_limits()
+    ok = pos_err <= tol and dir_err <= DIRECTION_TOL and limits_ok
+    result = SolveResult(
+        converged=bool(ok),
+        iterations=int(info[0]),
+        position_error=pos_err,
+        direction_error=dir_err,
+        configuration=config,
+        tip_position=tip_p,
+        tip_direction=tip_z,
+        within_limits=limits_ok,
+        restarts=int(info[2]),
+        method=method,
+        history=hist,
+    )
+    if strict and not ok:
+        raise UnreachableTarget(result, pos_err)
+    return result

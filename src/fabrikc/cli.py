@@ -1,0 +1,168 @@
+"""The ``fabrikc`` command line: a thin layer over the Python API.
+
+Exit codes: 0 solved (batch: every row processed), 1 a single target that did
+not converge (its JSON is still printed), 2 bad input (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from typing import Any, NoReturn, TextIO
+
+from ._errors import FabrikcError
+from ._io import count_targets, iter_target_chunks, load_configuration, load_robot
+from ._model import Robot
+from ._solver import DEFAULT_MAX_ITER, DEFAULT_TOL, forward, solve
+
+__all__ = ["build_parser", "main"]
+
+EXIT_OK = 0
+EXIT_NOT_CONVERGED = 1
+EXIT_BAD_INPUT = 2
+
+
+class _UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line and exit code 2 via ``main``."""
+
+    def error(self, message: str) -> NoReturn:
+        raise _UsageError(f"{self.prog}: {message}")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``fabrikc``."""
+    parser = _Parser(prog="fabrikc", description="Inverse kinematics of continuum robots (FABRIKc).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p_solve = sub.add_parser("solve", help="solve one target or a CSV of targets; prints JSON")
+    p_solve.add_argument("robot", help="robot file (TOML)")
+    group = p_solve.add_mutually_exclusive_group(required=True)
+    group.add_argument("--target", nargs=3, type=_finite_float, metavar=("X", "Y", "Z"), help="tip position")
+    group.add_argument("--targets", metavar="FILE.csv", help="CSV with header x,y,z,dx,dy,dz or x,y,z; prints JSON Lines")
+    p_solve.add_argument("--direction", nargs=3, type=_finite_float, metavar=("DX", "DY", "DZ"), help="tip direction (omit: free)")
+    p_solve.add_argument("--initial", metavar="CONFIG.json", help="start configuration (default: straight)")
+    p_solve.add_argument("--tol", type=_positive_float, default=DEFAULT_TOL, help=f"position tolerance (default {DEFAULT_TOL})")
+    p_solve.add_argument("--max-iter", type=_count, default=DEFAULT_MAX_ITER, help=f"iteration bound (default {DEFAULT_MAX_ITER})")
+    p_solve.add_argument("--method", choices=("fabrikc", "paper"), default="fabrikc", help="solver (default fabrikc)")
+    p_solve.add_argument("--history", action="store_true", help="include the per-iteration error history")
+
+    p_fk = sub.add_parser("fk", help="forward kinematics of a configuration; prints JSON")
+    p_fk.add_argument("robot", help="robot file (TOML)")
+    p_fk.add_argument("config", metavar="CONFIG.json", help="configuration list (as in a solution's 'configuration')")
+    return parser
+
+
+def _dump(obj: Any, out: TextIO) -> None:
+    out.write(json.dumps(obj, allow_nan=False))
+    out.write("\n")
+
+
+def _cmd_solve(args: argparse.Namespace, out: TextIO) -> int:
+    robot = load_robot(args.robot)
+    initial = load_configuration(robot, args.initial) if args.initial else None
+    options = dict(initial=initial, tol=args.tol, max_iter=args.max_iter, method=args.method)
+    if args.targets is not None:
+        if args.direction is not None:
+            raise _UsageError("fabrikc solve: --direction goes with --target; a CSV carries its own directions")
+        return _solve_file(robot, args.targets, options, args.history, out)
+    result = solve(robot, args.target, args.direction, history=args.history, **options)
+    _dump(_solution(result, args.history), out)
+    return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+
+
+def _solution(result: Any, with_history: bool) -> dict[str, Any]:
+    obj = result.to_dict()
+    if with_history and result.history is not None:
+        obj["history"] = result.history.tolist()
+    return obj
+
+
+def _solve_file(robot: Robot, path: str, options: dict[str, Any], with_history: bool, out: TextIO) -> int:
+    count_targets(path)  # validate every row before printing anything
+    row = 0
+    for positions, directions in iter_target_chunks(path):
+        for i in range(positions.shape[0]):
+            row += 1
+            d = None if directions is None else directions[i]
+            result = solve(robot, positions[i], d, history=with_history, **options)
+            obj = _solution(result, with_history)
+            obj["row"] = row
+            _dump(obj, out)
+    return EXIT_OK
+
+
+def _cmd_fk(args: argparse.Namespace, out: TextIO) -> int:
+    robot = load_robot(args.robot)
+    config = load_configuration(robot, args.config)
+    frames = forward(robot, config).frames
+    tip = frames[-1]
+    _dump(
+        {
+            "tip": {"position": tip[:3, 3].tolist(), "direction": tip[:3, 2].tolist(), "rotation": tip[:3, :3].tolist()},
+            "frames": [
+                {"segment": i, "type": seg.type.value, "position": f[:3, 3].tolist(), "rotation": f[:3, :3].tolist()}
+                for i, (seg, f) in enumerate(zip(robot.segments, frames[1:]))
+            ],
+        },
+        out,
+    )
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (0 ok, 1 not converged, 2 bad input)."""
+    out = sys.stdout
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command == "solve":
+            return _cmd_solve(args, out)
+        return _cmd_fk(args, out)
+    except _UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except FabrikcError as exc:
+        print(f"fabrikc: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:  # e.g. `fabrikc solve ... | head`
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
