@@ -34,7 +34,9 @@ _LINK_CAP = math.radians(179.0)
 _WINDOW = 8
 _RHO = 0.5
 # Damped Gauss–Newton finish: at most this many steps per attempt.
-_POLISH_STEPS = 12
+_POLISH_STEPS = 60
+# The last bend is steered to stay this far (rad) inside its limit when the limit is active.
+_LAST_MARGIN = 1e-5
 
 
 @njit(cache=True)
@@ -217,13 +219,18 @@ def backward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax,
 
 
 @njit(cache=True)
-def _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax):
-    """Variables -> (θ, δ, L, S). Bending as the vector b = θ(cos δ, sin δ), smooth at θ = 0."""
+def _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax, scale, project):
+    """Variables -> (θ, δ, L, S), projected into the limits.
+
+    Bending as the vector b = θ(cos δ, sin δ) (smooth at θ = 0); lengths in units
+    of ``scale`` (the robot's reach) so that every Jacobian column has the same size.
+    Without ``project`` (finite differences) the point may lie just outside.
+    """
     for k in range(nb):
         bx = x[2 * k]
         by = x[2 * k + 1]
         t = math.sqrt(bx * bx + by * by)
-        if t > bmax[k]:  # project onto the limit disc
+        if project and t > bmax[k]:  # project onto the limit disc
             x[2 * k] = bx * bmax[k] / t
             x[2 * k + 1] = by * bmax[k] / t
             t = bmax[k]
@@ -233,19 +240,21 @@ def _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax):
     o = 2 * nb
     for q in range(ext.shape[0]):
         k = ext[q]
-        x[o + q] = _clip(x[o + q], Lmin[k], Lmax[k])
-        L[k] = x[o + q]
+        if project:
+            x[o + q] = _clip(x[o + q], Lmin[k] / scale, Lmax[k] / scale)
+        L[k] = x[o + q] * scale
     o += ext.shape[0]
     for q in range(var.shape[0]):
         g = var[q]
-        x[o + q] = _clip(x[o + q], gmin[g], gmax[g])
-        S[g] = x[o + q]
+        if project:
+            x[o + q] = _clip(x[o + q], gmin[g] / scale, gmax[g] / scale)
+        S[g] = x[o + q] * scale
 
 
 @njit(cache=True)
-def _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r):
+def _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, scale, project, th, de, L, S, l, J, D, R, r):
     """Tip position residual r = p(x) - p*; returns (|r|, feasible)."""
-    _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax)
+    _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax, scale, project)
     px, py, pz = chain_from_params(base, th, de, L, S, l, J, D, has_dir, tz[0], tz[1], tz[2], R)
     r[0] = px - tp[0]
     r[1] = py - tp[1]
@@ -290,83 +299,190 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
             var[q] = g
             q += 1
     nx = 2 * nb + n_ext + n_var
+    scale = gmax[m]
+    for k in range(m):
+        scale += Lmax[k] + gmax[k]
+    scale = max(scale, 1e-300)
     x = np.empty(nx)
     for k in range(nb):
         x[2 * k] = th[k] * math.cos(de[k])
         x[2 * k + 1] = th[k] * math.sin(de[k])
     for q in range(n_ext):
-        x[2 * nb + q] = L[ext[q]]
+        x[2 * nb + q] = L[ext[q]] / scale
     for q in range(n_var):
-        x[2 * nb + n_ext + q] = S[var[q]]
+        x[2 * nb + n_ext + q] = S[var[q]] / scale
     r = np.empty(3)
     r2 = np.empty(3)
-    jac = np.empty((3, nx))
+    jac = np.empty((4, nx))
+    r4 = np.empty(4)
+    work = np.empty((4, 5))
     xt = np.empty(nx)
-    err, feasible = _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r)
+    grad = np.zeros(nx)  # d θ_last / dx (direction targets: the derived last bend)
+    err, feasible = _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, scale, True, th, de, L, S, l, J, D, R, r)
+    t_last = th[m - 1]
     if nx == 0 or not feasible:
         return err, 0
-    scale = 1.0
-    for k in range(m):
-        scale = max(scale, Lmax[k])
     mu = 1e-4
     steps = 0
     while steps < max_steps and err > tol:
         steps += 1
         # forward-difference Jacobian of the tip position
         for j in range(nx):
-            h = 1e-7 if j < 2 * nb else 1e-7 * scale
+            h = 1e-7
             for i in range(nx):
                 xt[i] = x[i]
             xt[j] += h
-            _residual(xt, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r2)
-            hj = xt[j] - x[j]  # the projection may have shortened the step
-            if hj == 0.0:
-                xt[j] = x[j] - h
-                _residual(xt, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r2)
-                hj = xt[j] - x[j]
+            _residual(xt, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, scale, False, th, de, L, S, l, J, D, R, r2)
+            hj = xt[j] - x[j]
             for i in range(3):
-                jac[i, j] = (r2[i] - r[i]) / hj if hj != 0.0 else 0.0
-        # min-norm damped step: dx = -Jᵀ (J Jᵀ + λ I)^-1 r
-        a00 = a01 = a02 = a11 = a12 = a22 = 0.0
-        for j in range(nx):
-            a00 += jac[0, j] * jac[0, j]
-            a01 += jac[0, j] * jac[1, j]
-            a02 += jac[0, j] * jac[2, j]
-            a11 += jac[1, j] * jac[1, j]
-            a12 += jac[1, j] * jac[2, j]
-            a22 += jac[2, j] * jac[2, j]
-        lam = mu * (a00 + a11 + a22) / 3.0 + 1e-300
-        a00 += lam
-        a11 += lam
-        a22 += lam
-        c00 = a11 * a22 - a12 * a12
-        c01 = a02 * a12 - a01 * a22
-        c02 = a01 * a12 - a02 * a11
-        c11 = a00 * a22 - a02 * a02
-        c12 = a01 * a02 - a00 * a12
-        c22 = a00 * a11 - a01 * a01
-        det = a00 * c00 + a01 * c01 + a02 * c02
-        if not (abs(det) > 0.0):
+                jac[i, j] = (r2[i] - r[i]) / hj
+            grad[j] = (th[m - 1] - t_last) / hj
+        if not _lm_step(jac, r, mu, x, xt, nx):
             break
-        y0 = (c00 * r[0] + c01 * r[1] + c02 * r[2]) / det
-        y1 = (c01 * r[0] + c11 * r[1] + c12 * r[2]) / det
-        y2 = (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
-        for j in range(nx):
-            xt[j] = x[j] - (jac[0, j] * y0 + jac[1, j] * y1 + jac[2, j] * y2)
-        e2, ok = _residual(xt, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r2)
+        # Active set: a variable on its limit that the step pushes outwards loses that
+        # freedom (a bending vector keeps sliding along its limit circle); step again.
+        active = False
+        for k in range(nb):
+            bx = x[2 * k]
+            by = x[2 * k + 1]
+            t = math.sqrt(bx * bx + by * by)
+            if t >= bmax[k] * (1.0 - 1e-9) and t > 0.0:
+                n0 = bx / t
+                n1 = by / t
+                if (xt[2 * k] - bx) * n0 + (xt[2 * k + 1] - by) * n1 > 0.0:
+                    active = True
+                    for i in range(3):
+                        proj = jac[i, 2 * k] * n0 + jac[i, 2 * k + 1] * n1
+                        jac[i, 2 * k] -= proj * n0
+                        jac[i, 2 * k + 1] -= proj * n1
+        for j in range(2 * nb, nx):
+            q = j - 2 * nb
+            if q < n_ext:
+                lo = Lmin[ext[q]] / scale
+                hi = Lmax[ext[q]] / scale
+            else:
+                lo = gmin[var[q - n_ext]] / scale
+                hi = gmax[var[q - n_ext]] / scale
+            if (x[j] <= lo and xt[j] < x[j]) or (x[j] >= hi and xt[j] > x[j]):
+                active = True
+                for i in range(3):
+                    jac[i, j] = 0.0
+        if active and not _lm_step(jac, r, mu, x, xt, nx):
+            break
+        if has_dir:
+            # The last bend is fixed by ẑ*: if the step would bend it past its limit
+            # (to first order), add the constraint θ_last = limit - margin as a fourth
+            # row (Gauss–Newton on the constraint, weighted to the size of a length).
+            dt = 0.0
+            for j in range(nx):
+                dt += grad[j] * (xt[j] - x[j])
+            if t_last + dt > bmax[m - 1] - _LAST_MARGIN:
+                for j in range(nx):
+                    jac[3, j] = scale * grad[j]
+                r4[0] = r[0]
+                r4[1] = r[1]
+                r4[2] = r[2]
+                r4[3] = scale * (t_last - (bmax[m - 1] - _LAST_MARGIN))
+                if not _lm_step_k(jac, r4, 4, mu, x, xt, nx, work):
+                    break
+        e2, ok = _residual(xt, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, scale, True, th, de, L, S, l, J, D, R, r2)
+        back = 0
+        while not ok and back < 6:  # past the last bend's limit: shorten the step
+            back += 1
+            for j in range(nx):
+                xt[j] = 0.5 * (x[j] + xt[j])
+            e2, ok = _residual(xt, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, scale, True, th, de, L, S, l, J, D, R, r2)
         if ok and e2 < err:
             for j in range(nx):
                 x[j] = xt[j]
             for i in range(3):
                 r[i] = r2[i]
             err = e2
+            t_last = th[m - 1]
             mu = max(mu * 0.2, 1e-12)
         else:
             mu *= 8.0
             if mu > 1e6:
                 break
-    _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, l, J, D, R, r)
+    _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, scale, True, th, de, L, S, l, J, D, R, r)
     return err, steps
+
+
+@njit(cache=True)
+def _lm_step_k(jac, r, k, mu, x, xt, nx, work):
+    """xt = x - Jᵀ (J Jᵀ + λ I)⁻¹ r for the first k rows (Gaussian elimination, k ≤ 4)."""
+    tr = 0.0
+    for a in range(k):
+        for b in range(k):
+            acc = 0.0
+            for j in range(nx):
+                acc += jac[a, j] * jac[b, j]
+            work[a, b] = acc
+        work[a, k] = r[a]
+    for a in range(k):
+        tr += work[a, a]
+    lam = mu * tr / k + 1e-300
+    for a in range(k):
+        work[a, a] += lam
+    for c in range(k):
+        piv = c
+        for a in range(c + 1, k):
+            if abs(work[a, c]) > abs(work[piv, c]):
+                piv = a
+        if not (abs(work[piv, c]) > 0.0):
+            return False
+        if piv != c:
+            for b in range(k + 1):
+                tmp = work[c, b]
+                work[c, b] = work[piv, b]
+                work[piv, b] = tmp
+        for a in range(c + 1, k):
+            f = work[a, c] / work[c, c]
+            for b in range(c, k + 1):
+                work[a, b] -= f * work[c, b]
+    for a in range(k - 1, -1, -1):
+        acc = work[a, k]
+        for b in range(a + 1, k):
+            acc -= work[a, b] * work[b, k]
+        work[a, k] = acc / work[a, a]
+    for j in range(nx):
+        acc = 0.0
+        for a in range(k):
+            acc += jac[a, j] * work[a, k]
+        xt[j] = x[j] - acc
+    return True
+
+
+@njit(cache=True)
+def _lm_step(jac, r, mu, x, xt, nx):
+    """xt = x - Jᵀ (J Jᵀ + λ I)⁻¹ r: the min-norm damped least-squares step (3 residuals)."""
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    for j in range(nx):
+        a00 += jac[0, j] * jac[0, j]
+        a01 += jac[0, j] * jac[1, j]
+        a02 += jac[0, j] * jac[2, j]
+        a11 += jac[1, j] * jac[1, j]
+        a12 += jac[1, j] * jac[2, j]
+        a22 += jac[2, j] * jac[2, j]
+    lam = mu * (a00 + a11 + a22) / 3.0 + 1e-300
+    a00 += lam
+    a11 += lam
+    a22 += lam
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    if not (abs(det) > 0.0):
+        return False
+    y0 = (c00 * r[0] + c01 * r[1] + c02 * r[2]) / det
+    y1 = (c01 * r[0] + c11 * r[1] + c12 * r[2]) / det
+    y2 = (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
+    for j in range(nx):
+        xt[j] = x[j] - (jac[0, j] * y0 + jac[1, j] * y1 + jac[2, j] * y2)
+    return True
 
 
 # ---------------------------------------------------------------------------

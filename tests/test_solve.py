@@ -1,0 +1,162 @@
+"""FABRIKc solutions checked by independent forward kinematics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import fabrikc
+from fabrikc import Configuration, Robot, Segment, UnreachableTarget
+
+from .conftest import EXAMPLES
+
+
+def _fk_tip(robot, configuration):
+    fk = fabrikc.forward(robot, configuration)
+    return fk.tip_position, fk.tip_direction
+
+
+def _angle(a, b):
+    return math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b)))
+
+
+def _check_solution(robot, result, p, z, tol=1e-3):
+    """Independent check of a claimed solution: FK, direction, limits, no NaN."""
+    cfg = result.configuration
+    assert np.all(np.isfinite(cfg.as_array()))
+    tip_p, tip_z = _fk_tip(robot, cfg.as_array())
+    if result.converged:
+        assert np.linalg.norm(tip_p - p) <= tol
+        if z is not None:
+            assert _angle(tip_z, z) <= 1e-9
+        for seg, th, ln in zip(robot.segments, cfg.theta, cfg.length):
+            assert seg.length_min - 1e-9 <= ln <= seg.length_max + 1e-9
+            if seg.max_bend_deg is not None:
+                assert 0.0 <= th <= math.radians(seg.max_bend_deg) + 1e-9
+    assert result.position_error == pytest.approx(np.linalg.norm(tip_p - p), abs=1e-12)
+
+
+config_seeds = st.integers(0, 2**32 - 1)
+
+
+@pytest.mark.parametrize("robot_name", ["case1", "case2"])
+@given(seed=config_seeds, with_direction=st.booleans())
+@settings(max_examples=150, deadline=None)
+def test_solutions_of_reachable_targets(robot_name, seed, with_direction, request):
+    robot = request.getfixturevalue(robot_name)
+    rng = np.random.default_rng(seed)
+    target_cfg = fabrikc.random_configuration(robot, rng)
+    p, z = _fk_tip(robot, target_cfg)
+    d = z if with_direction else None
+    result = fabrikc.solve(robot, p, d)
+    _check_solution(robot, result, p, d)
+    assert result.converged, (seed, result.position_error)
+
+
+def test_success_rate_case1_case2_seeded(case1, case2):
+    # 400 targets each, made by FK of random configurations inside the limits.
+    rng = np.random.default_rng(7)
+    for robot in (case1, case2):
+        positions, directions = fabrikc.random_targets(robot, 400, rng)
+        ok = 0
+        for p, z in zip(positions, directions):
+            result = fabrikc.solve(robot, p, z)
+            _check_solution(robot, result, p, z)
+            ok += result.converged
+        assert ok == 400
+
+
+def test_tip_direction_is_exact_after_every_iteration_count(case1, rng):
+    # even a solve stopped after a few iterations points exactly along ẑ*
+    p, z = fabrikc.random_targets(case1, 1, rng)
+    for max_iter in (1, 2, 5, 50):
+        result = fabrikc.solve(case1, p[0], z[0], max_iter=max_iter)
+        assert _angle(result.tip_direction, z[0] / np.linalg.norm(z[0])) <= 1e-9
+
+
+def test_direction_is_normalized_on_input(case1):
+    cfg = np.array([[0.5, 0.3, 50], [0.8, -1.2, 40], [0.6, 2.0, 30]])
+    p, z = _fk_tip(case1, cfg)
+    a = fabrikc.solve(case1, p, z)
+    b = fabrikc.solve(case1, p, 7.5 * z)
+    np.testing.assert_array_equal(a.configuration.as_array(), b.configuration.as_array())
+
+
+def test_paper_case1_twelve_iterations_class(case1):
+    # Fig. 5: from a straight start the paper's method reduces the error to ~1 mm after the first
+    # iteration. Here: the plain paper method, straight start, a target inside the limits.
+    cfg = np.array([[math.radians(40), 0.5, 50], [math.radians(50), 2.0, 40], [math.radians(30), -1.0, 30]])
+    p, z = _fk_tip(case1, cfg)
+    result = fabrikc.solve(case1, p, z, method="paper", history=True)
+    assert result.converged
+    assert result.history[0] > 10.0
+    assert result.history[1] < 0.1 * result.history[0]
+    assert np.all(np.diff(result.history) < 0)  # monotone here
+    assert len(result.history) == result.iterations + 1
+
+
+def test_initial_configuration_is_used(case1):
+    cfg = np.array([[0.5, 0.3, 50], [0.8, -1.2, 40], [0.6, 2.0, 30]])
+    p, z = _fk_tip(case1, cfg)
+    result = fabrikc.solve(case1, p, z, initial=cfg)
+    assert result.converged and result.iterations == 0
+    np.testing.assert_allclose(result.configuration.as_array(), cfg, rtol=0, atol=1e-12)
+
+
+def test_unreachable_target_is_bounded_and_honest(case1):
+    result = fabrikc.solve(case1, [0.0, 0.0, 500.0], [0, 0, 1], max_iter=300)
+    assert not result.converged
+    assert result.iterations <= 300 + 20
+    assert result.position_error == pytest.approx(500.0 - 120.0, abs=1e-6)  # straight up is closest
+    assert np.all(np.isfinite(result.configuration.as_array()))
+    with pytest.raises(UnreachableTarget, match=r"^target not reached: closest configuration is 380 robot units away$") as info:
+        fabrikc.solve(case1, [0.0, 0.0, 500.0], [0, 0, 1], max_iter=300, strict=True)
+    assert info.value.error == pytest.approx(380.0, abs=1e-6)
+    assert info.value.best.configuration.robot is case1
+
+
+def test_deterministic(case2, rng):
+    positions, directions = fabrikc.random_targets(case2, 20, rng)
+    for p, z in zip(positions, directions):
+        a = fabrikc.solve(case2, p, z)
+        b = fabrikc.solve(case2, p, z)
+        np.testing.assert_array_equal(a.configuration.as_array(), b.configuration.as_array())
+        assert a.iterations == b.iterations
+
+
+def test_prismatic_feed_stays_in_range(case2, rng):
+    positions, directions = fabrikc.random_targets(case2, 50, rng)
+    for p, z in zip(positions, directions):
+        result = fabrikc.solve(case2, p, z)
+        feed = result.configuration.length[0]
+        assert 0.0 <= feed <= 150.0
+        assert result.converged
+
+
+def test_only_straight_segments():
+    robot = Robot((Segment.rigid(10.0), Segment.prismatic(0.0, 50.0)))
+    result = fabrikc.solve(robot, [0.0, 0.0, 35.0], [0, 0, 1])
+    assert result.converged
+    assert result.configuration.length.tolist() == [10.0, 25.0]
+    result = fabrikc.solve(robot, [0.0, 0.0, 80.0])
+    assert not result.converged and result.position_error == pytest.approx(20.0)
+
+
+def test_caller_arrays_untouched(case1):
+    p = np.array([30.0, 20.0, 90.0])
+    z = np.array([0.3, 0.2, 0.9])
+    init = np.array([[0.1, 0.2, 50.0], [0.1, 0.2, 40.0], [0.1, 0.2, 30.0]])
+    copies = (p.copy(), z.copy(), init.copy())
+    fabrikc.solve(case1, p, z, initial=init)
+    for a, b in zip((p, z, init), copies):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_result_configuration_is_read_only(case1):
+    result = fabrikc.solve(case1, [30.0, 20.0, 90.0])
+    with pytest.raises(ValueError):
+        result.configuration.theta[0] = 1.0
