@@ -142,10 +142,30 @@ def _angle(ax, ay, az, bx, by, bz):
 
 
 @njit(cache=True, inline="always")
-def _clamp_cone(ux, uy, uz, cx, cy, cz, alpha):
-    """The unit vector nearest to u inside the cone of half-angle alpha around unit c."""
+def _bend(ax, ay, az, bx, by, bz, cap):
+    """(θ, tan(θ/2)/θ) between unit vectors a and b: eqs. (7) and (3) without tan.
+
+    θ = atan2(|a×b|, a·b) (accurate near 0 and π); tan(θ/2) = |a×b|/(1 + a·b).
+    Above ``cap`` the link factor is taken at the cap (it grows without bound at π).
+    """
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    s = math.sqrt(cx * cx + cy * cy + cz * cz)
+    c = ax * bx + ay * by + az * bz
+    t = math.atan2(s, c)
+    if t > cap:
+        return t, link_factor(cap)
+    if t < 2.0 * _SMALL:
+        return t, 0.5 + t * t / 24.0
+    return t, s / ((1.0 + c) * t)
+
+
+@njit(cache=True, inline="always")
+def _clamp_cone(ux, uy, uz, cx, cy, cz, ca, sa):
+    """The unit vector nearest to u inside the cone around unit c whose half-angle has cosine ca, sine sa."""
     dot = ux * cx + uy * cy + uz * cz
-    if dot >= math.cos(alpha):
+    if dot >= ca:
         return ux, uy, uz
     wx = ux - dot * cx
     wy = uy - dot * cy
@@ -157,35 +177,33 @@ def _clamp_cone(ux, uy, uz, cx, cy, cz, alpha):
         else:
             wx, wy, wz = -cz, 0.0, cx
         wn = math.sqrt(wx * wx + wy * wy + wz * wz)
-    ca = math.cos(alpha)
-    sa = math.sin(alpha) / wn
-    return ca * cx + sa * wx, ca * cy + sa * wy, ca * cz + sa * wz
+    f = sa / wn
+    return ca * cx + f * wx, ca * cy + f * wy, ca * cz + f * wz
 
 
 @njit(cache=True)
-def _clamp_two_cones(ux, uy, uz, ax, ay, az, alpha, bx, by, bz, beta):
+def _clamp_two_cones(ux, uy, uz, ax, ay, az, alpha, ca, sa, bx, by, bz, beta, cb, sb):
     """Nearest unit vector to u inside both cones (a, alpha) and (b, beta).
 
-    Used when the free normal of one virtual joint also fixes the bending of its
-    neighbour whose other normal is fixed (the base axis or the target direction),
-    so that both bending limits hold. Where the cones do not meet, the first
-    cone wins and the vector leans as far towards b as it allows.
+    (ca, sa) and (cb, sb) are the cosines and sines of alpha and beta. Used when
+    the free normal of one virtual joint also fixes the bending of its neighbour
+    whose other normal is fixed (the base axis or the target direction), so that
+    both bending limits hold. Where the cones do not meet, the first cone wins
+    and the vector leans as far towards b as it allows.
     """
     slack = 1e-12
-    vx, vy, vz = _clamp_cone(ux, uy, uz, ax, ay, az, alpha)
-    if vx * bx + vy * by + vz * bz >= math.cos(beta) - slack:
+    vx, vy, vz = _clamp_cone(ux, uy, uz, ax, ay, az, ca, sa)
+    if vx * bx + vy * by + vz * bz >= cb - slack:
         return vx, vy, vz
-    vx, vy, vz = _clamp_cone(ux, uy, uz, bx, by, bz, beta)
-    if vx * ax + vy * ay + vz * az >= math.cos(alpha) - slack:
+    vx, vy, vz = _clamp_cone(ux, uy, uz, bx, by, bz, cb, sb)
+    if vx * ax + vy * ay + vz * az >= ca - slack:
         return vx, vy, vz
     c = ax * bx + ay * by + az * bz
     gap = _angle(ax, ay, az, bx, by, bz)
     if gap >= alpha + beta or 1.0 - c * c < 1e-24:
         # No common direction: lean from a towards b by alpha.
-        return _clamp_cone(bx, by, bz, ax, ay, az, alpha)
+        return _clamp_cone(bx, by, bz, ax, ay, az, ca, sa)
     # Intersections of the two boundary circles: x = p·a + q·b ± r·(a×b).
-    ca = math.cos(alpha)
-    cb = math.cos(beta)
     den = 1.0 - c * c
     p = (ca - c * cb) / den
     q = (cb - c * ca) / den

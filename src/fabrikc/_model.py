@@ -177,6 +177,7 @@ class Robot:
     base_rotation: tuple[tuple[float, ...], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
     table: np.ndarray = field(init=False, repr=False, compare=False)
     base: np.ndarray = field(init=False, repr=False, compare=False)
+    straight_array: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         segments = tuple(self.segments)
@@ -193,10 +194,10 @@ class Robot:
         object.__setattr__(self, "base_position", tuple(float(v) for v in pos))
         object.__setattr__(self, "base_rotation", tuple(tuple(float(v) for v in row) for row in rot))
         # Compiled form for the kernels: one row per segment
-        # [kind code, length_min, length_max, working bend limit (rad)].
+        # [kind code, length_min, length_max, working bend limit, bend limit] (radians).
         table = np.array(
             [
-                (_KIND_CODE[s.type], s.length_min, s.length_max, min(s.max_bend, _WORKING_BEND_CAP))
+                (_KIND_CODE[s.type], s.length_min, s.length_max, min(s.max_bend, _WORKING_BEND_CAP), s.max_bend)
                 for s in segments
             ],
             dtype=float,
@@ -204,10 +205,13 @@ class Robot:
         base = np.eye(4)
         base[:3, :3] = rot
         base[:3, 3] = pos
-        table.setflags(write=False)
-        base.setflags(write=False)
+        straight = np.zeros((len(segments), 3))
+        straight[:, 2] = 0.5 * (table[:, 1] + table[:, 2])
+        for arr in (table, base, straight):
+            arr.setflags(write=False)
         object.__setattr__(self, "table", table)
         object.__setattr__(self, "base", base)
+        object.__setattr__(self, "straight_array", straight)
 
     @property
     def n_segments(self) -> int:
@@ -220,9 +224,8 @@ class Robot:
 
     def straight(self) -> "Configuration":
         """The straight configuration: θ = δ = 0, each length at the middle of its range."""
-        n = self.n_segments
-        lengths = 0.5 * (self.table[:, 1] + self.table[:, 2])
-        return Configuration(self, np.zeros(n), np.zeros(n), lengths)
+        arr = self.straight_array
+        return Configuration(self, arr[:, 0], arr[:, 1], arr[:, 2])
 
 
 @dataclass(frozen=True, eq=False)
@@ -256,6 +259,17 @@ class Configuration:
                 raise InputError("values must be finite", location=f"configuration.{name}")
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+
+    @classmethod
+    def _trusted(cls, robot: Robot, cfg: np.ndarray) -> "Configuration":
+        """Wrap a fresh (n, 3) kernel output without re-validating it (internal)."""
+        self = object.__new__(cls)
+        cfg.setflags(write=False)
+        object.__setattr__(self, "robot", robot)
+        object.__setattr__(self, "theta", cfg[:, 0])
+        object.__setattr__(self, "delta", cfg[:, 1])
+        object.__setattr__(self, "length", cfg[:, 2])
+        return self
 
     @classmethod
     def from_array(cls, robot: Robot, cfg: npt.ArrayLike) -> "Configuration":
@@ -338,7 +352,6 @@ class Configuration:
     def within_limits(self, *, atol: float = 1e-9) -> bool:
         """True when every θ is in [0, max_bend] and every length inside its range."""
         table = self.robot.table
-        bend = np.radians([s.max_bend_deg or 0.0 for s in self.robot.segments])
-        ok_theta = np.all((self.theta >= -atol) & (self.theta <= bend + atol))
+        ok_theta = np.all((self.theta >= -atol) & (self.theta <= table[:, 4] + atol))
         ok_len = np.all((self.length >= table[:, 1] - atol) & (self.length <= table[:, 2] + atol))
         return bool(ok_theta and ok_len)

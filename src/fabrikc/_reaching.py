@@ -13,7 +13,7 @@ from numba import njit
 
 from ._kernels import (
     METHOD_FABRIKC,
-    _angle,
+    _bend,
     _clamp_cone,
     _clamp_two_cones,
     _clip,
@@ -37,10 +37,12 @@ _RHO = 0.5
 _POLISH_STEPS = 60
 # The last bend is steered to stay this far (rad) inside its limit when the limit is active.
 _LAST_MARGIN = 1e-5
+# Restarts that first pull bends pinned on their limits inwards (by 4%·q·restart).
+_PULL_RESTARTS = 4
 
 
-@njit(cache=True)
-def forward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D):
+@njit(cache=True, inline="always")
+def forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D):
     """Forward reaching phase (Section III, eqs. 5, 7, 3, 9, 10; Fig. 3b–f).
 
     The tip is put on the target (p_ne = p*, ẑ_ne = ẑ*) and the chain is pulled
@@ -97,17 +99,17 @@ def forward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, 
             if limited:
                 if k == 1:
                     ux, uy, uz = _clamp_two_cones(
-                        ux, uy, uz, ex, ey, ez, bmax[k], D[0, 0], D[0, 1], D[0, 2], bmax[0]
+                        ux, uy, uz, ex, ey, ez, bmax[k], cosb[k], sinb[k], D[0, 0], D[0, 1], D[0, 2], bmax[0], cosb[0], sinb[0]
                     )
                 else:
-                    ux, uy, uz = _clamp_cone(ux, uy, uz, ex, ey, ez, bmax[k])
+                    ux, uy, uz = _clamp_cone(ux, uy, uz, ex, ey, ez, cosb[k], sinb[k])
         else:
             ux = D[0, 0]
             uy = D[0, 1]
             uz = D[0, 2]
-        t = _angle(ux, uy, uz, ex, ey, ez)  # eq. (7)
+        t, g = _bend(ux, uy, uz, ex, ey, ez, _LINK_CAP)  # eqs. (7), (3)
         th[k] = t
-        l[k] = L[k] * link_factor(min(t, _LINK_CAP))  # eq. (3)
+        l[k] = L[k] * g
         J[k, 0] = qx - l[k] * ex  # eq. (5)
         J[k, 1] = qy - l[k] * ey
         J[k, 2] = qz - l[k] * ez
@@ -130,8 +132,8 @@ def forward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, 
             S[0] = _clip(a, gmin[0], gmax[0])
 
 
-@njit(cache=True)
-def backward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D):
+@njit(cache=True, inline="always")
+def backward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D):
     """Backward reaching phase (Section III, eqs. 4, 7, 3, 11, 12; Fig. 3g–i).
 
     The base goes back to the robot's base and the chain is pushed out towards
@@ -181,12 +183,14 @@ def backward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax,
             ux, uy, uz = dx, dy, dz
         if limited:
             if k == m - 2 and has_dir:
-                ux, uy, uz = _clamp_two_cones(ux, uy, uz, dx, dy, dz, bmax[k], tz[0], tz[1], tz[2], bmax[k + 1])
+                ux, uy, uz = _clamp_two_cones(
+                    ux, uy, uz, dx, dy, dz, bmax[k], cosb[k], sinb[k], tz[0], tz[1], tz[2], bmax[k + 1], cosb[k + 1], sinb[k + 1]
+                )
             else:
-                ux, uy, uz = _clamp_cone(ux, uy, uz, dx, dy, dz, bmax[k])
-        t = _angle(dx, dy, dz, ux, uy, uz)  # eq. (7)
+                ux, uy, uz = _clamp_cone(ux, uy, uz, dx, dy, dz, cosb[k], sinb[k])
+        t, g = _bend(dx, dy, dz, ux, uy, uz, _LINK_CAP)  # eqs. (7), (3)
         th[k] = t
-        l[k] = L[k] * link_factor(min(t, _LINK_CAP))  # eq. (3)
+        l[k] = L[k] * g
         J[k, 0] = bx + l[k] * dx  # eq. (4)
         J[k, 1] = by + l[k] * dy
         J[k, 2] = bz + l[k] * dz
@@ -218,7 +222,7 @@ def backward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax,
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax, scale, project):
     """Variables -> (θ, δ, L, S), projected into the limits.
 
@@ -251,7 +255,7 @@ def _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax, scale, 
         S[g] = x[o + q] * scale
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _residual(x, nb, ext, var, base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, scale, project, th, de, L, S, l, J, D, R, r):
     """Tip position residual r = p(x) - p*; returns (|r|, feasible)."""
     _unpack(x, nb, ext, var, th, de, L, S, bmax, Lmin, Lmax, gmin, gmax, scale, project)
@@ -517,7 +521,7 @@ def _seed_start(restart, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S):
 
 
 @njit(cache=True)
-def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist):
+def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist, switch_frac):
     """Solve one target. Returns (cfg (n, 3), info) with info =
     [iterations, chain position error, restarts, polish steps, history length].
 
@@ -528,10 +532,14 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     m, cidx, gap_of, gmin, gmax = chain_layout(table)
     limited = method == METHOD_FABRIKC
     bmax = np.empty(m)
+    cosb = np.empty(m)
+    sinb = np.empty(m)
     Lmin = np.empty(m)
     Lmax = np.empty(m)
     for k in range(m):
         bmax[k] = table[cidx[k], 3]
+        cosb[k] = math.cos(bmax[k])
+        sinb[k] = math.sin(bmax[k])
         Lmin[k] = table[cidx[k], 1]
         Lmax[k] = table[cidx[k], 2]
     th = np.zeros(m)
@@ -556,6 +564,9 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     best_D = D.copy()
     best_L = L.copy()
     best_S = S.copy()
+    keep_D = D.copy()
+    keep_L = L.copy()
+    keep_S = S.copy()
     it = 0
     restarts = 0
     polish_steps = 0
@@ -568,9 +579,14 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     else:
         window_err = err
         run_it = 0
+        polished = False
+        reach = gmax[m]
+        for k in range(m):
+            reach += Lmax[k] + gmax[k]
+        switch = switch_frac * reach
         while err > tol and it < max_iter:
-            forward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
-            px, py, pz = backward_phase(base, tp, tz, has_dir, limited, bmax, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
+            forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
+            px, py, pz = backward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
             it += 1
             run_it += 1
             err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)
@@ -582,33 +598,85 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                 best_D[:, :] = D
                 best_L[:] = L
                 best_S[:] = S
-            if not limited or err <= tol or run_it % _WINDOW != 0:
+            if not limited or err <= tol:
                 continue
-            if err <= _RHO * window_err:
+            stalled = False
+            if run_it % _WINDOW == 0:
+                stalled = err > _RHO * window_err
                 window_err = err
+            near = err < switch and not polished
+            if not (stalled or near):
                 continue
-            # Stalled: finish the best shape so far with damped Gauss–Newton ...
+            # Close to the target (or stalled): finish the best shape so far with
+            # damped Gauss–Newton, which converges faster than the linear tail of
+            # the reaching iteration ...
+            if not stalled:
+                keep_D[:, :] = D
+                keep_L[:] = L
+                keep_S[:] = S
             angles_from_chain(base, best_D, th, de, R)
             L[:] = best_L
             S[:] = best_S
             e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
             it += steps
             polish_steps += steps
+            if e2 <= tol:
+                best_err = e2
+                best_D[:, :] = D
+                best_L[:] = L
+                best_S[:] = S
+                err = e2
+                break
+            if not stalled:
+                # Not there yet: forget the attempt, go on reaching from the same chain.
+                polished = True
+                angles_from_chain(base, keep_D, th, de, R)
+                L[:] = keep_L
+                S[:] = keep_S
+                chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
+                continue
             if e2 < best_err:
                 best_err = e2
                 best_D[:, :] = D
                 best_L[:] = L
                 best_S[:] = S
-            if e2 <= tol:
-                err = e2
-                break
-            # ... and when that fails, restart from a seeded start inside the limits.
+            # A shape pinned on a bending limit is often a limit-made local minimum
+            # while a solution lies inside: pull the pinned bends inwards and let
+            # Gauss–Newton look from there.
             restarts += 1
+            done = False
+            for q in range(4 if restarts <= _PULL_RESTARTS else 0):
+                angles_from_chain(base, best_D, th, de, R)
+                L[:] = best_L
+                S[:] = best_S
+                pinned = False
+                for k in range(m):
+                    if th[k] >= bmax[k] * (1.0 - 1e-6):
+                        pinned = True
+                        th[k] = bmax[k] * (1.0 - 0.04 * (q + 1) * restarts)
+                if not pinned:
+                    break
+                e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
+                it += steps
+                polish_steps += steps
+                if e2 < best_err:
+                    best_err = e2
+                    best_D[:, :] = D
+                    best_L[:] = L
+                    best_S[:] = S
+                if e2 <= tol:
+                    err = e2
+                    done = True
+                    break
+            if done:
+                break
+            # ... and otherwise restart from a seeded start inside the limits.
             _seed_start(restarts, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S)
             px, py, pz = chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
             err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)
             window_err = err
             run_it = 0
+            polished = False
         # Finish a run that ended on the iteration bound near the target.
         if limited and best_err > tol:
             angles_from_chain(base, best_D, th, de, R)

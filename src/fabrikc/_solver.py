@@ -11,9 +11,9 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import InputError, UnreachableTarget
+from ._driver import I_DIR_ERR, I_ITER, I_LIMITS_OK, I_NHIST, I_POS_ERR, I_RESTARTS, I_TIP, SWITCH_FRACTION, solve_one
 from ._kernels import METHOD_FABRIKC, METHOD_PAPER, forward_frames
 from ._model import Configuration, Robot
-from ._reaching import solve_kernel
 
 __all__ = [
     "Method",
@@ -113,24 +113,36 @@ class SolveResult:
         }
 
 
-def _vector3(value: npt.ArrayLike, what: str) -> np.ndarray:
+def _read3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
+    """Three finite floats from a sequence or array (fast path for the per-call API)."""
     try:
-        arr = np.array(value, dtype=float).reshape(-1)
+        a, b, c = value  # type: ignore[misc]
+        x, y, z = float(a), float(b), float(c)
     except (TypeError, ValueError):
-        raise InputError(f"{what} must be 3 numbers, got {value!r}") from None
-    if arr.shape != (3,):
-        raise InputError(f"{what} must be 3 numbers, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{what} must be finite, got {arr.tolist()}")
-    return arr
+        size = np.size(value) if not isinstance(value, str) else len(value)
+        raise InputError(f"{what} must be 3 numbers, got {size}") from None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise InputError(f"{what} must be finite, got {[x, y, z]}")
+    return x, y, z
 
 
-def _unit3(value: npt.ArrayLike, what: str) -> np.ndarray:
-    arr = _vector3(value, what)
-    norm = math.sqrt(float(arr @ arr))
+def _read_unit3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
+    x, y, z = _read3(value, what)
+    norm = math.sqrt(x * x + y * y + z * z)
     if not norm > 1e-12:
-        raise InputError(f"{what} must be non-zero, got {arr.tolist()}")
-    return arr / norm
+        raise InputError(f"{what} must be non-zero, got {[x, y, z]}")
+    return x / norm, y / norm, z / norm
+
+
+def _check_options(tol: Any, max_iter: Any, method: Any) -> int:
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise InputError(f"tol must be a positive number, got {tol!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 0:
+        raise InputError(f"max_iter must be a non-negative integer, got {max_iter!r}")
+    code = _METHOD_CODE.get(method)
+    if code is None:
+        raise InputError(f"unknown method {method!r} (one of {', '.join(get_args(Method))})")
+    return code
 
 
 def _as_configuration(robot: Robot, configuration: Any) -> Configuration:
@@ -184,58 +196,39 @@ def solve(
         strict: Raise :class:`UnreachableTarget` instead of returning a
             non-converged result.
     """
-    p = _vector3(position, "target position")
+    code = _check_options(tol, max_iter, method)
+    x, y, z = _read3(position, "target position")
     has_dir = direction is not None
-    z = _unit3(direction, "target direction") if has_dir else np.zeros(3)
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise InputError(f"tol must be a positive number, got {tol!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 0:
-        raise InputError(f"max_iter must be a non-negative integer, got {max_iter!r}")
-    code = _METHOD_CODE.get(method)
-    if code is None:
-        raise InputError(f"unknown method {method!r} (one of {', '.join(get_args(Method))})")
-    init = robot.straight() if initial is None else _as_configuration(robot, initial)
+    dx, dy, dz = _read_unit3(direction, "target direction") if has_dir else (0.0, 0.0, 0.0)
+    init = robot.straight_array if initial is None else _as_configuration(robot, initial).as_array()
+    target = np.array((x, y, z, dx, dy, dz))
+    params = np.array((1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION))
     hist = np.empty(int(max_iter) + 1 if history else 0)
-    cfg_arr, info = solve_kernel(robot.table, robot.base, p, z, has_dir, init.as_array(), float(tol), int(max_iter), code, hist)
-    return _verified(robot, p, z if has_dir else None, cfg_arr, info, float(tol), method, hist[: int(info[4])] if history else None, strict)
+    cfg, info = solve_one(robot.table, robot.base, target, init, params, hist)
+    result = _result(robot, cfg, info, tol, has_dir, method, hist[: int(info[I_NHIST])] if history else None)
+    if strict and not result.converged:
+        raise UnreachableTarget(result, result.position_error)
+    return result
 
 
-def _verified(
-    robot: Robot,
-    p: np.ndarray,
-    z: np.ndarray | None,
-    cfg_arr: np.ndarray,
-    info: np.ndarray,
-    tol: float,
-    method: str,
-    hist: np.ndarray | None,
-    strict: bool,
+def _result(
+    robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, has_dir: bool, method: str, hist: np.ndarray | None
 ) -> SolveResult:
-    """Check a returned configuration by independent forward kinematics."""
-    frames = forward_frames(robot.table, robot.base, cfg_arr)
-    tip_p = frames[-1, :3, 3].copy()
-    tip_z = frames[-1, :3, 2].copy()
-    pos_err = float(np.linalg.norm(tip_p - p))
-    dir_err = 0.0
-    if z is not None:
-        cross = np.linalg.norm(np.cross(tip_z, z))
-        dir_err = float(math.atan2(cross, float(tip_z @ z)))
-    config = Configuration.from_array(robot, cfg_arr)
-    limits_ok = config.within_limits()
-    ok = pos_err <= tol and dir_err <= DIRECTION_TOL and limits_ok
-    result = SolveResult(
-        converged=bool(ok),
-        iterations=int(info[0]),
+    """Wrap a kernel answer; ``converged`` comes from its forward-kinematics check."""
+    pos_err = float(info[I_POS_ERR])
+    dir_err = float(info[I_DIR_ERR])
+    limits_ok = bool(info[I_LIMITS_OK] != 0.0)
+    info.setflags(write=False)
+    return SolveResult(
+        converged=pos_err <= tol and dir_err <= DIRECTION_TOL and limits_ok,
+        iterations=int(info[I_ITER]),
         position_error=pos_err,
         direction_error=dir_err,
-        configuration=config,
-        tip_position=tip_p,
-        tip_direction=tip_z,
+        configuration=Configuration._trusted(robot, cfg),
+        tip_position=info[I_TIP : I_TIP + 3],
+        tip_direction=info[I_TIP + 3 : I_TIP + 6],
         within_limits=limits_ok,
-        restarts=int(info[2]),
+        restarts=int(info[I_RESTARTS]),
         method=method,
         history=hist,
     )
-    if strict and not ok:
-        raise UnreachableTarget(result, pos_err)
-    return result

@@ -1,0 +1,115 @@
+"""Compiled entry points: one target (``solve_one``) and many in parallel (``solve_many``).
+
+Both verify the returned configuration by independent forward kinematics
+(``forward_frames``, eqs. 1–2, not the solver's joint chain) before reporting.
+Arguments are packed into few arrays, since each argument costs time in the
+call from Python.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._kernels import KIND_CONTINUUM, forward_frames
+from ._reaching import solve_kernel
+
+# params: [has_dir, tol, max_iter, method, switch_frac]
+P_HAS_DIR = 0
+P_TOL = 1
+P_MAX_ITER = 2
+P_METHOD = 3
+P_SWITCH = 4
+N_PARAMS = 5
+
+# info: what a solve reports
+I_ITER = 0
+I_RESTARTS = 1
+I_POLISH = 2
+I_NHIST = 3
+I_POS_ERR = 4
+I_DIR_ERR = 5
+I_LIMITS_OK = 6
+I_TIP = 7  # 7..9 tip position, 10..12 tip direction
+N_INFO = 13
+
+#: Fraction of the robot's reach below which the Gauss–Newton finish is tried early.
+SWITCH_FRACTION = 1e-2
+
+
+@njit(cache=True)
+def verify(table, base, cfg, target, has_dir, info):
+    """Fill info[I_POS_ERR:] from the forward kinematics of cfg."""
+    frames = forward_frames(table, base, cfg)
+    n = table.shape[0]
+    tip = frames[n]
+    ex = tip[0, 3] - target[0]
+    ey = tip[1, 3] - target[1]
+    ez = tip[2, 3] - target[2]
+    info[I_POS_ERR] = math.sqrt(ex * ex + ey * ey + ez * ez)
+    if has_dir:
+        zx = target[3]
+        zy = target[4]
+        zz = target[5]
+        zn = math.sqrt(zx * zx + zy * zy + zz * zz)
+        cx = tip[1, 2] * zz - tip[2, 2] * zy
+        cy = tip[2, 2] * zx - tip[0, 2] * zz
+        cz = tip[0, 2] * zy - tip[1, 2] * zx
+        dot = tip[0, 2] * zx + tip[1, 2] * zy + tip[2, 2] * zz
+        info[I_DIR_ERR] = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz) / zn, dot / zn)
+    else:
+        info[I_DIR_ERR] = 0.0
+    ok = True
+    for i in range(n):
+        ln = cfg[i, 2]
+        if ln < table[i, 1] - 1e-9 or ln > table[i, 2] + 1e-9:
+            ok = False
+        if table[i, 0] == KIND_CONTINUUM and (cfg[i, 0] < -1e-9 or cfg[i, 0] > table[i, 4] + 1e-9):
+            ok = False
+    info[I_LIMITS_OK] = 1.0 if ok else 0.0
+    for r in range(3):
+        info[I_TIP + r] = tip[r, 3]
+        info[I_TIP + 3 + r] = tip[r, 2]
+
+
+@njit(cache=True)
+def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info):
+    has_dir = params[P_HAS_DIR] != 0.0
+    cfg, raw = solve_kernel(
+        table,
+        base,
+        target[:3],
+        target[3:],
+        has_dir,
+        init_cfg,
+        params[P_TOL],
+        int(params[P_MAX_ITER]),
+        int(params[P_METHOD]),
+        hist,
+        params[P_SWITCH],
+    )
+    cfg_out[:, :] = cfg
+    info[I_ITER] = raw[0]
+    info[I_RESTARTS] = raw[2]
+    info[I_POLISH] = raw[3]
+    info[I_NHIST] = raw[4]
+    verify(table, base, cfg_out, target, has_dir, info)
+
+
+@njit(cache=True)
+def solve_one(table, base, target, init_cfg, params, hist):
+    """Solve one target (6,: position, unit direction); returns (cfg (n, 3), info (N_INFO,))."""
+    cfg = np.empty((table.shape[0], 3))
+    info = np.empty(N_INFO)
+    _solve_into(table, base, target, init_cfg, params, hist, cfg, info)
+    return cfg, info
+
+
+@njit(cache=True, parallel=True)
+def solve_many(table, base, targets, init_cfg, params, cfg_out, info_out):
+    """Solve targets (N, 6) in parallel over all threads into cfg_out (N, n, 3), info_out (N, N_INFO)."""
+    hist = np.empty(0)
+    for j in prange(targets.shape[0]):
+        _solve_into(table, base, targets[j], init_cfg, params, hist, cfg_out[j], info_out[j])
