@@ -264,7 +264,6 @@ class Configuration:
     def _trusted(cls, robot: Robot, cfg: np.ndarray) -> "Configuration":
         """Wrap a fresh (n, 3) kernel output without re-validating it (internal)."""
         self = object.__new__(cls)
-        cfg.setflags(write=False)
         object.__setattr__(self, "robot", robot)
         object.__setattr__(self, "theta", cfg[:, 0])
         object.__setattr__(self, "delta", cfg[:, 1])

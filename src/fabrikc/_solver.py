@@ -65,9 +65,11 @@ class ForwardResult:
         return self.frames[-1, :3, 2]
 
 
-@dataclass(frozen=True, slots=True)
 class SolveResult:
     """The outcome of :func:`solve`, verified by independent forward kinematics.
+
+    Read-only (a slotted class rather than a frozen dataclass: it is built on every
+    call of the hot path, so its attributes are views computed on access).
 
     Attributes:
         converged: True only if the forward kinematics of ``configuration`` puts the
@@ -82,21 +84,76 @@ class SolveResult:
         tip_position, tip_direction: Tip pose of ``configuration``, shape (3,).
         within_limits: Whether every θ and length is inside its limits.
         restarts: Seeded restarts used (method ``"fabrikc"``).
+        method: The method that produced it.
         history: Position error before the first and after every reaching
             iteration, when requested (``history=True``), else ``None``.
     """
 
-    converged: bool
-    iterations: int
-    position_error: float
-    direction_error: float
-    configuration: Configuration
-    tip_position: np.ndarray
-    tip_direction: np.ndarray
-    within_limits: bool
-    restarts: int
-    method: str
-    history: np.ndarray | None = None
+    __slots__ = ("_robot", "_cfg", "_info", "_tol", "_method", "_history")
+
+    def __init__(
+        self, robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, method: str, history: np.ndarray | None
+    ) -> None:
+        cfg.setflags(write=False)
+        info.setflags(write=False)
+        self._robot = robot
+        self._cfg = cfg
+        self._info = info
+        self._tol = tol
+        self._method = method
+        self._history = history
+
+    @property
+    def converged(self) -> bool:
+        info = self._info
+        return bool(info[I_POS_ERR] <= self._tol and info[I_DIR_ERR] <= DIRECTION_TOL and info[I_LIMITS_OK] != 0.0)
+
+    @property
+    def iterations(self) -> int:
+        return int(self._info[I_ITER])
+
+    @property
+    def position_error(self) -> float:
+        return float(self._info[I_POS_ERR])
+
+    @property
+    def direction_error(self) -> float:
+        return float(self._info[I_DIR_ERR])
+
+    @property
+    def within_limits(self) -> bool:
+        return bool(self._info[I_LIMITS_OK] != 0.0)
+
+    @property
+    def restarts(self) -> int:
+        return int(self._info[I_RESTARTS])
+
+    @property
+    def configuration(self) -> Configuration:
+        return Configuration._trusted(self._robot, self._cfg)
+
+    @property
+    def tip_position(self) -> np.ndarray:
+        return self._info[I_TIP : I_TIP + 3]
+
+    @property
+    def tip_direction(self) -> np.ndarray:
+        return self._info[I_TIP + 3 : I_TIP + 6]
+
+    @property
+    def method(self) -> str:
+        return self._method
+
+    @property
+    def history(self) -> np.ndarray | None:
+        return self._history
+
+    def __repr__(self) -> str:
+        return (
+            f"SolveResult(converged={self.converged}, iterations={self.iterations}, "
+            f"position_error={self.position_error:.3g}, direction_error={self.direction_error:.3g}, "
+            f"restarts={self.restarts}, method={self._method!r})"
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON solution object of the CLI."""
@@ -107,7 +164,7 @@ class SolveResult:
             "direction_error": self.direction_error,
             "within_limits": self.within_limits,
             "restarts": self.restarts,
-            "method": self.method,
+            "method": self._method,
             "configuration": self.configuration.to_list(),
             "tip": {"position": self.tip_position.tolist(), "direction": self.tip_direction.tolist()},
         }
@@ -205,30 +262,7 @@ def solve(
     params = np.array((1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION))
     hist = np.empty(int(max_iter) + 1 if history else 0)
     cfg, info = solve_one(robot.table, robot.base, target, init, params, hist)
-    result = _result(robot, cfg, info, tol, has_dir, method, hist[: int(info[I_NHIST])] if history else None)
+    result = SolveResult(robot, cfg, info, tol, method, hist[: int(info[I_NHIST])] if history else None)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)
     return result
-
-
-def _result(
-    robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, has_dir: bool, method: str, hist: np.ndarray | None
-) -> SolveResult:
-    """Wrap a kernel answer; ``converged`` comes from its forward-kinematics check."""
-    pos_err = float(info[I_POS_ERR])
-    dir_err = float(info[I_DIR_ERR])
-    limits_ok = bool(info[I_LIMITS_OK] != 0.0)
-    info.setflags(write=False)
-    return SolveResult(
-        converged=pos_err <= tol and dir_err <= DIRECTION_TOL and limits_ok,
-        iterations=int(info[I_ITER]),
-        position_error=pos_err,
-        direction_error=dir_err,
-        configuration=Configuration._trusted(robot, cfg),
-        tip_position=info[I_TIP : I_TIP + 3],
-        tip_direction=info[I_TIP + 3 : I_TIP + 6],
-        within_limits=limits_ok,
-        restarts=int(info[I_RESTARTS]),
-        method=method,
-        history=hist,
-    )

@@ -1,0 +1,364 @@
+"""Compiled damped Gauss–Newton (Levenberg–Marquardt) finish on the FABRIKc model.
+
+The reaching phases converge linearly; near the target a few Gauss–Newton
+steps on the same constant-curvature model reach the tolerance faster, and
+from a shape pinned on a limit they can find the solution inside.
+
+Variables: per continuum segment whose bending is free, the bending vector
+b = θ(cos δ, sin δ) (smooth at θ = 0, its limit a disc |b| ≤ θ_max); each
+extensible length and each variable straight gap, in units of the robot's
+reach (so that every Jacobian column has the same size). With a target
+direction the last continuum segment is not a variable: its θ, δ follow from
+ẑ* (as in the backward phase, eqs. 6–7), so the tip direction stays exact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._kernels import _clip, chain_from_params, link_factor
+
+_LINK_CAP = math.radians(179.0)
+_LINK_AT_CAP = 0.5 * math.tan(0.5 * _LINK_CAP) / (0.5 * _LINK_CAP)
+# The last bend is steered to stay this far (rad) inside its limit when the limit is active.
+_LAST_MARGIN = 1e-5
+_FD_STEP = 1e-7
+
+
+@njit(cache=True)
+def _tip_x(x, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R):
+    """Tip position and last bend θ for variables x: forward kinematics (eqs. 1–3).
+
+    Written on the bending vector so that it needs one sin/cos pair per segment:
+    cos δ = b_x/θ, sin δ = b_y/θ, tan(θ/2) = sin θ/(1 + cos θ).
+    """
+    m = L.shape[0]
+    for r in range(3):
+        for c in range(3):
+            R[r, c] = base[r, c]
+    s0 = x[var_pos[0]] * scale if var_pos[0] >= 0 else S[0]
+    px = base[0, 3] + s0 * R[0, 2]
+    py = base[1, 3] + s0 * R[1, 2]
+    pz = base[2, 3] + s0 * R[2, 2]
+    t = 0.0
+    for k in range(m):
+        if k < nb:
+            bx = x[2 * k]
+            by = x[2 * k + 1]
+            t = math.sqrt(bx * bx + by * by)
+            if t > 1e-300:
+                cd = bx / t
+                sd = by / t
+            else:
+                cd = 1.0
+                sd = 0.0
+            st = math.sin(t)
+            ct = math.cos(t)
+        else:  # derived from ẑ*: w = Rᵀ ẑ* is the end direction in the segment's base frame
+            wx = R[0, 0] * zx + R[1, 0] * zy + R[2, 0] * zz
+            wy = R[0, 1] * zx + R[1, 1] * zy + R[2, 1] * zz
+            wz = R[0, 2] * zx + R[1, 2] * zy + R[2, 2] * zz
+            st = math.sqrt(wx * wx + wy * wy)
+            ct = wz
+            t = math.atan2(st, ct)
+            if st > 1e-15:
+                cd = wx / st
+                sd = -wy / st
+            else:
+                cd = 1.0
+                sd = 0.0
+        if t > _LINK_CAP:
+            g = _LINK_AT_CAP
+        elif t < 2e-4:
+            g = 0.5 + t * t / 24.0
+        else:
+            g = st / ((1.0 + ct) * t)
+        Lk = x[ext_pos[k]] * scale if ext_pos[k] >= 0 else L[k]
+        lk = Lk * g
+        px += lk * R[0, 2]
+        py += lk * R[1, 2]
+        pz += lk * R[2, 2]
+        v = 1.0 - ct
+        l00 = ct + sd * sd * v
+        l01 = sd * cd * v
+        l02 = cd * st
+        l11 = ct + cd * cd * v
+        l12 = -sd * st
+        l20 = -cd * st
+        l21 = sd * st
+        for r in range(3):
+            r0 = R[r, 0]
+            r1 = R[r, 1]
+            r2 = R[r, 2]
+            R[r, 0] = r0 * l00 + r1 * l01 + r2 * l20
+            R[r, 1] = r0 * l01 + r1 * l11 + r2 * l21
+            R[r, 2] = r0 * l02 + r1 * l12 + r2 * ct
+        sk = x[var_pos[k + 1]] * scale if var_pos[k + 1] >= 0 else S[k + 1]
+        step = lk + sk
+        px += step * R[0, 2]
+        py += step * R[1, 2]
+        pz += step * R[2, 2]
+    return px, py, pz, t
+
+
+@njit(cache=True, inline="always")
+def _project(x, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale):
+    """Project the variables into the limits (disc per bending vector, box per length)."""
+    m = bmax.shape[0]
+    for k in range(nb):
+        bx = x[2 * k]
+        by = x[2 * k + 1]
+        t = math.sqrt(bx * bx + by * by)
+        if t > bmax[k]:
+            x[2 * k] = bx * bmax[k] / t
+            x[2 * k + 1] = by * bmax[k] / t
+    for k in range(m):
+        if ext_pos[k] >= 0:
+            x[ext_pos[k]] = _clip(x[ext_pos[k]], Lmin[k] / scale, Lmax[k] / scale)
+    for g in range(m + 1):
+        if var_pos[g] >= 0:
+            x[var_pos[g]] = _clip(x[var_pos[g]], gmin[g] / scale, gmax[g] / scale)
+
+
+@njit(cache=True)
+def _lm_step(jac, r, k, mu, x, xt, nx, work):
+    """xt = x - Jᵀ (J Jᵀ + λ I)⁻¹ r over the first k rows (k ≤ 4): the min-norm damped step.
+
+    λ = mu · trace(J Jᵀ)/k; Gaussian elimination with partial pivoting.
+    """
+    tr = 0.0
+    for a in range(k):
+        for b in range(k):
+            acc = 0.0
+            for j in range(nx):
+                acc += jac[a, j] * jac[b, j]
+            work[a, b] = acc
+        work[a, k] = r[a]
+        tr += work[a, a]
+    lam = mu * tr / k + 1e-300
+    for a in range(k):
+        work[a, a] += lam
+    for c in range(k):
+        piv = c
+        for a in range(c + 1, k):
+            if abs(work[a, c]) > abs(work[piv, c]):
+                piv = a
+        if not (abs(work[piv, c]) > 0.0):
+            return False
+        if piv != c:
+            for b in range(k + 1):
+                tmp = work[c, b]
+                work[c, b] = work[piv, b]
+                work[piv, b] = tmp
+        for a in range(c + 1, k):
+            f = work[a, c] / work[c, c]
+            for b in range(c, k + 1):
+                work[a, b] -= f * work[c, b]
+    for a in range(k - 1, -1, -1):
+        acc = work[a, k]
+        for b in range(a + 1, k):
+            acc -= work[a, b] * work[b, k]
+        work[a, k] = acc / work[a, a]
+    for j in range(nx):
+        acc = 0.0
+        for a in range(k):
+            acc += jac[a, j] * work[a, k]
+        xt[j] = x[j] - acc
+    return True
+
+
+@njit(cache=True)
+def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, max_steps, l, J, D, R):
+    """Damped Gauss–Newton on the tip position from (θ, δ, L, S); returns (error, steps).
+
+    Steps are projected into the limits, with an active set: a bending vector on
+    its limit that the step pushes outwards keeps only its sliding along the
+    limit circle, a length on a bound loses its column. A step that would bend
+    the derived last segment past its limit is re-aimed with that limit as a
+    fourth row, and shortened if it still overshoots. The Jacobian is by forward
+    differences, refreshed by Broyden updates after accepted steps.
+    On return (θ, δ, L, S) and the chain (l, J, D) are those of the best point.
+    """
+    m = th.shape[0]
+    nb = m - 1 if has_dir else m
+    ext_pos = np.full(m, -1, dtype=np.int64)
+    var_pos = np.full(m + 1, -1, dtype=np.int64)
+    nx = 2 * nb
+    for k in range(m):
+        if Lmax[k] > Lmin[k]:
+            ext_pos[k] = nx
+            nx += 1
+    for g in range(m + 1):
+        if gmax[g] > gmin[g]:
+            var_pos[g] = nx
+            nx += 1
+    scale = gmax[m]
+    for k in range(m):
+        scale += Lmax[k] + gmax[k]
+    scale = max(scale, 1e-300)
+    x = np.empty(nx)
+    for k in range(nb):
+        x[2 * k] = th[k] * math.cos(de[k])
+        x[2 * k + 1] = th[k] * math.sin(de[k])
+    for k in range(m):
+        if ext_pos[k] >= 0:
+            x[ext_pos[k]] = L[k] / scale
+    for g in range(m + 1):
+        if var_pos[g] >= 0:
+            x[var_pos[g]] = S[g] / scale
+    _project(x, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
+    zx = tz[0]
+    zy = tz[1]
+    zz = tz[2]
+    r = np.empty(4)
+    r2 = np.empty(4)
+    jac = np.empty((4, nx))  # rows: tip x, y, z and (direction targets) θ_last
+    use = np.empty((4, nx))  # the Jacobian the step is computed with (active set applied)
+    work = np.empty((4, 5))
+    xt = np.empty(nx)
+    px, py, pz, t_last = _tip_x(x, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
+    r[0] = px - tp[0]
+    r[1] = py - tp[1]
+    r[2] = pz - tp[2]
+    r[3] = t_last
+    err = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    steps = 0
+    if nx > 0 and not (has_dir and t_last > bmax[m - 1] + 1e-12):
+        mu = 1e-4
+        fresh = False
+        while steps < max_steps and err > tol:
+            steps += 1
+            if not fresh:
+                for j in range(nx):
+                    for i in range(nx):
+                        xt[i] = x[i]
+                    xt[j] += _FD_STEP
+                    qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
+                    jac[0, j] = (qx - px) / _FD_STEP
+                    jac[1, j] = (qy - py) / _FD_STEP
+                    jac[2, j] = (qz - pz) / _FD_STEP
+                    jac[3, j] = (qt - t_last) / _FD_STEP
+                fresh = True
+            use[:, :] = jac
+            if not _lm_step(use, r, 3, mu, x, xt, nx, work):
+                break
+            # Active set: a variable on its limit that the step pushes outwards.
+            active = False
+            for k in range(nb):
+                bx = x[2 * k]
+                by = x[2 * k + 1]
+                t = math.sqrt(bx * bx + by * by)
+                if t >= bmax[k] * (1.0 - 1e-9) and t > 0.0:
+                    n0 = bx / t
+                    n1 = by / t
+                    if (xt[2 * k] - bx) * n0 + (xt[2 * k + 1] - by) * n1 > 0.0:
+                        active = True
+                        for i in range(4):
+                            proj = use[i, 2 * k] * n0 + use[i, 2 * k + 1] * n1
+                            use[i, 2 * k] -= proj * n0
+                            use[i, 2 * k + 1] -= proj * n1
+            for k in range(m + 1):
+                for which in range(2):
+                    if which == 0:
+                        j = ext_pos[k] if k < m else -1
+                        if j < 0:
+                            continue
+                        lo = Lmin[k] / scale
+                        hi = Lmax[k] / scale
+                    else:
+                        j = var_pos[k]
+                        if j < 0:
+                            continue
+                        lo = gmin[k] / scale
+                        hi = gmax[k] / scale
+                    if (x[j] <= lo and xt[j] < x[j]) or (x[j] >= hi and xt[j] > x[j]):
+                        active = True
+                        for i in range(4):
+                            use[i, j] = 0.0
+            if active and not _lm_step(use, r, 3, mu, x, xt, nx, work):
+                break
+            if has_dir:
+                # The last bend is fixed by ẑ*: if the step would bend it past its limit
+                # (to first order), add θ_last = limit - margin as a fourth row,
+                # weighted to the size of a length.
+                dt = 0.0
+                for j in range(nx):
+                    dt += use[3, j] * (xt[j] - x[j])
+                if t_last + dt > bmax[m - 1] - _LAST_MARGIN:
+                    for j in range(nx):
+                        use[3, j] *= scale
+                    r2[0] = r[0]
+                    r2[1] = r[1]
+                    r2[2] = r[2]
+                    r2[3] = scale * (t_last - (bmax[m - 1] - _LAST_MARGIN))
+                    if not _lm_step(use, r2, 4, mu, x, xt, nx, work):
+                        break
+            _project(xt, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
+            qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
+            back = 0
+            while has_dir and qt > bmax[m - 1] + 1e-12 and back < 6:  # still past the limit: shorten
+                back += 1
+                for j in range(nx):
+                    xt[j] = 0.5 * (x[j] + xt[j])
+                qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
+            e2 = math.sqrt((qx - tp[0]) ** 2 + (qy - tp[1]) ** 2 + (qz - tp[2]) ** 2)
+            if e2 < err and not (has_dir and qt > bmax[m - 1] + 1e-12):
+                # Broyden update of the Jacobian with the accepted step.
+                ss = 0.0
+                for j in range(nx):
+                    ss += (xt[j] - x[j]) ** 2
+                if ss > 0.0:
+                    dr0 = qx - px
+                    dr1 = qy - py
+                    dr2 = qz - pz
+                    dr3 = qt - t_last
+                    for i in range(4):
+                        pred = 0.0
+                        for j in range(nx):
+                            pred += jac[i, j] * (xt[j] - x[j])
+                        if i == 0:
+                            miss = dr0 - pred
+                        elif i == 1:
+                            miss = dr1 - pred
+                        elif i == 2:
+                            miss = dr2 - pred
+                        else:
+                            miss = dr3 - pred
+                        for j in range(nx):
+                            jac[i, j] += miss * (xt[j] - x[j]) / ss
+                for j in range(nx):
+                    x[j] = xt[j]
+                px = qx
+                py = qy
+                pz = qz
+                t_last = qt
+                r[0] = px - tp[0]
+                r[1] = py - tp[1]
+                r[2] = pz - tp[2]
+                r[3] = t_last
+                err = e2
+                mu = max(mu * 0.2, 1e-12)
+            else:
+                mu *= 8.0
+                fresh = False  # a refused step: measure the Jacobian anew
+                if mu > 1e6:
+                    break
+    # Back to (θ, δ, L, S) and the joint chain of the best point.
+    for k in range(nb):
+        bx = x[2 * k]
+        by = x[2 * k + 1]
+        t = math.sqrt(bx * bx + by * by)
+        th[k] = t
+        if t > 0.0:
+            de[k] = math.atan2(by, bx)
+    for k in range(m):
+        if ext_pos[k] >= 0:
+            L[k] = x[ext_pos[k]] * scale
+    for g in range(m + 1):
+        if var_pos[g] >= 0:
+            S[g] = x[var_pos[g]] * scale
+    chain_from_params(base, th, de, L, S, l, J, D, has_dir, zx, zy, zz, R)
+    return err, steps
