@@ -162,7 +162,7 @@ def test_usage_errors_are_one_line(capsys):
 def test_api_validation_messages(case1):
     with pytest.raises(InputError, match=r"^tol must be a positive number, got 0$"):
         fabrikc.solve(case1, [0, 0, 100], tol=0)
-    with pytest.raises(InputError, match=r"^unknown method 'newton' \(one of fabrikc, paper\)$"):
+    with pytest.raises(InputError, match=r"^unknown method 'newton' \(one of fabrikc, paper, jacobian, dls\)$"):
         fabrikc.solve(case1, [0, 0, 100], method="newton")  # type: ignore[arg-type]
     with pytest.raises(InputError, match=r"^configuration: expected shape \(3, 3\), got \(2, 3\)$"):
         fabrikc.solve(case1, [0, 0, 100], initial=np.zeros((2, 3)))

@@ -7,6 +7,7 @@ Public API::
     fabrikc.forward(robot, result.configuration).tip_position
 """
 
+from ._batch import BatchResult, solve_batch
 from ._errors import FabrikcError, InputError, RobotError, UnreachableTarget
 from ._io import load_configuration, load_robot, robot_from_dict
 from ._model import DEFAULT_MAX_BEND_DEG, Configuration, Robot, Segment, SegmentType
@@ -25,6 +26,7 @@ from ._solver import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "BatchResult",
     "Configuration",
     "DEFAULT_MAX_BEND_DEG",
     "DEFAULT_MAX_ITER",
@@ -47,5 +49,6 @@ __all__ = [
     "random_configuration",
     "random_targets",
     "solve",
+    "solve_batch",
     "__version__",
 ]

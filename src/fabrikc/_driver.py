@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ._baselines import METHOD_DLS, METHOD_JACOBIAN, baseline_kernel
 from ._kernels import KIND_CONTINUUM, forward_frames
 from ._reaching import solve_kernel
 
@@ -36,7 +37,7 @@ I_TIP = 7  # 7..9 tip position, 10..12 tip direction
 N_INFO = 13
 
 #: Fraction of the robot's reach below which the Gauss–Newton finish is tried early.
-SWITCH_FRACTION = 1e-2
+SWITCH_FRACTION = 0.1
 
 
 @njit(cache=True)
@@ -77,19 +78,25 @@ def verify(table, base, cfg, target, has_dir, info):
 @njit(cache=True)
 def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info):
     has_dir = params[P_HAS_DIR] != 0.0
-    cfg, raw = solve_kernel(
-        table,
-        base,
-        target[:3],
-        target[3:],
-        has_dir,
-        init_cfg,
-        params[P_TOL],
-        int(params[P_MAX_ITER]),
-        int(params[P_METHOD]),
-        hist,
-        params[P_SWITCH],
-    )
+    method = int(params[P_METHOD])
+    if method == METHOD_JACOBIAN or method == METHOD_DLS:
+        cfg, raw = baseline_kernel(
+            table, base, target[:3], target[3:], has_dir, init_cfg, params[P_TOL], int(params[P_MAX_ITER]), method, hist
+        )
+    else:
+        cfg, raw = solve_kernel(
+            table,
+            base,
+            target[:3],
+            target[3:],
+            has_dir,
+            init_cfg,
+            params[P_TOL],
+            int(params[P_MAX_ITER]),
+            method,
+            hist,
+            params[P_SWITCH],
+        )
     cfg_out[:, :] = cfg
     info[I_ITER] = raw[0]
     info[I_RESTARTS] = raw[2]

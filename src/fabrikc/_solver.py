@@ -11,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import InputError, UnreachableTarget
+from ._baselines import METHOD_DLS, METHOD_JACOBIAN
 from ._driver import I_DIR_ERR, I_ITER, I_LIMITS_OK, I_NHIST, I_POS_ERR, I_RESTARTS, I_TIP, SWITCH_FRACTION, solve_one
 from ._kernels import METHOD_FABRIKC, METHOD_PAPER, forward_frames
 from ._model import Configuration, Robot
@@ -28,8 +29,10 @@ __all__ = [
 
 #: ``"fabrikc"``: limits inside the phases, stall escape, Gauss–Newton finish (default).
 #: ``"paper"``: the plain algorithm of Section III, limits checked only afterwards.
-Method = Literal["fabrikc", "paper"]
-_METHOD_CODE = {"fabrikc": METHOD_FABRIKC, "paper": METHOD_PAPER}
+#: ``"jacobian"``: the paper's generalized-inverse Jacobian baseline (compiled).
+#: ``"dls"``: damped least squares / Levenberg–Marquardt baseline (compiled).
+Method = Literal["fabrikc", "paper", "jacobian", "dls"]
+_METHOD_CODE = {"fabrikc": METHOD_FABRIKC, "paper": METHOD_PAPER, "jacobian": METHOD_JACOBIAN, "dls": METHOD_DLS}
 
 DEFAULT_TOL = 1e-3
 #: Iteration bound: reaching iterations plus Gauss–Newton steps, over all restarts.

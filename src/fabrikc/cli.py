@@ -16,6 +16,7 @@ from typing import Any, NoReturn, TextIO
 from ._errors import FabrikcError
 from ._io import count_targets, iter_target_chunks, load_configuration, load_robot
 from ._model import Robot
+from ._batch import solve_batch
 from ._solver import DEFAULT_MAX_ITER, DEFAULT_TOL, forward, solve
 
 __all__ = ["build_parser", "main"]
@@ -80,7 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--initial", metavar="CONFIG.json", help="start configuration (default: straight)")
     p_solve.add_argument("--tol", type=_positive_float, default=DEFAULT_TOL, help=f"position tolerance (default {DEFAULT_TOL})")
     p_solve.add_argument("--max-iter", type=_count, default=DEFAULT_MAX_ITER, help=f"iteration bound (default {DEFAULT_MAX_ITER})")
-    p_solve.add_argument("--method", choices=("fabrikc", "paper"), default="fabrikc", help="solver (default fabrikc)")
+    p_solve.add_argument("--method", choices=("fabrikc", "paper", "jacobian", "dls"), default="fabrikc", help="solver (default fabrikc)")
     p_solve.add_argument("--history", action="store_true", help="include the per-iteration error history")
 
     p_fk = sub.add_parser("fk", help="forward kinematics of a configuration; prints JSON")
@@ -115,17 +116,42 @@ def _solution(result: Any, with_history: bool) -> dict[str, Any]:
 
 
 def _solve_file(robot: Robot, path: str, options: dict[str, Any], with_history: bool, out: TextIO) -> int:
-    count_targets(path)  # validate every row before printing anything
+    total = count_targets(path)  # validate every row before printing anything (bounded memory)
+    progress = _Progress(total) if sys.stderr.isatty() else None
     row = 0
     for positions, directions in iter_target_chunks(path):
-        for i in range(positions.shape[0]):
+        if with_history:  # histories come from the one-target solver
+            results = [solve(robot, p, None if directions is None else d, history=True, **options)
+                       for p, d in zip(positions, directions if directions is not None else [None] * len(positions))]
+            objs = [_solution(res, True) for res in results]
+        else:
+            batch = solve_batch(robot, positions, directions, **options)
+            objs = [batch.to_dict(i) for i in range(len(batch))]
+        for obj in objs:
             row += 1
-            d = None if directions is None else directions[i]
-            result = solve(robot, positions[i], d, history=with_history, **options)
-            obj = _solution(result, with_history)
             obj["row"] = row
             _dump(obj, out)
+        if progress is not None:
+            progress.update(row)
+    if progress is not None:
+        progress.close()
     return EXIT_OK
+
+
+class _Progress:
+    """A one-line progress bar on stderr (only when stderr is a terminal)."""
+
+    def __init__(self, total: int) -> None:
+        self.total = max(total, 1)
+
+    def update(self, done: int) -> None:
+        frac = done / self.total
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\rfabrikc: [{bar:<30}] {done}/{self.total} targets")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        sys.stderr.write("\n")
 
 
 def _cmd_fk(args: argparse.Namespace, out: TextIO) -> int:

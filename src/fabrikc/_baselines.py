@@ -1,0 +1,285 @@
+"""Compiled Jacobian baselines on the same model and limits as FABRIKc.
+
+- ``jacobian``: the generalized-inverse Jacobian method the paper compares with
+  (Section IV): x ← x + J⁺ e on the full tip pose, steps capped, limits
+  enforced by projection. No line search, no damping beyond a tiny
+  singularity-robust term.
+- ``dls``: damped least squares / Levenberg–Marquardt on the same residual,
+  with adaptive damping, accept/reject, and an active set at the limits —
+  the honest rival.
+
+Variables are those of the Gauss–Newton finish (``_polish``): a bending vector
+b = θ(cos δ, sin δ) per continuum segment (limit: a disc), extensible lengths
+and variable straight gaps in units of the robot's reach. The residual is
+e = [p - p*, w (ẑ - ẑ*)] with w the reach (direction in length units), or the
+position alone for position-only targets. Jacobian by forward differences.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._kernels import cfg_from_params, chain_layout, params_from_cfg
+from ._polish import _project, _tip_x
+
+METHOD_JACOBIAN = 2
+METHOD_DLS = 3
+
+_FD_STEP = 1e-7
+_MAX_STEP = 0.3  # jacobian: cap on |Δx| per iteration (rad, or reach units)
+_DIR_TOL = 1e-6  # stop when the direction is this close (rad), as the solution check requires
+
+
+@njit(cache=True)
+def _residual(x, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e):
+    """Fill e with the pose residual; return (position error, direction error)."""
+    m = L.shape[0]
+    px, py, pz, _t = _tip_x(x, m, ext_pos, var_pos, base, 0.0, 0.0, 0.0, False, L, S, scale, R)
+    e[0] = px - tp[0]
+    e[1] = py - tp[1]
+    e[2] = pz - tp[2]
+    pos = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    ang = 0.0
+    if has_dir:
+        e[3] = scale * (R[0, 2] - tz[0])
+        e[4] = scale * (R[1, 2] - tz[1])
+        e[5] = scale * (R[2, 2] - tz[2])
+        cx = R[1, 2] * tz[2] - R[2, 2] * tz[1]
+        cy = R[2, 2] * tz[0] - R[0, 2] * tz[2]
+        cz = R[0, 2] * tz[1] - R[1, 2] * tz[0]
+        dot = R[0, 2] * tz[0] + R[1, 2] * tz[1] + R[2, 2] * tz[2]
+        ang = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot)
+    return pos, ang
+
+
+@njit(cache=True)
+def _damped_step(jac, e, rows, nx, lam_rel, dx, work):
+    """dx = -Jᵀ (J Jᵀ + λ I)⁻¹ e (rows ≤ nx) or -(JᵀJ + λ I)⁻¹ Jᵀ e; λ = lam_rel·trace/k."""
+    dual = rows <= nx
+    k = rows if dual else nx
+    tr = 0.0
+    for a in range(k):
+        for b in range(k):
+            acc = 0.0
+            if dual:
+                for j in range(nx):
+                    acc += jac[a, j] * jac[b, j]
+            else:
+                for i in range(rows):
+                    acc += jac[i, a] * jac[i, b]
+            work[a, b] = acc
+        if dual:
+            work[a, k] = e[a]
+        else:
+            acc = 0.0
+            for i in range(rows):
+                acc += jac[i, a] * e[i]
+            work[a, k] = acc
+        tr += work[a, a]
+    lam = lam_rel * tr / k + 1e-300
+    for a in range(k):
+        work[a, a] += lam
+    for c in range(k):
+        piv = c
+        for a in range(c + 1, k):
+            if abs(work[a, c]) > abs(work[piv, c]):
+                piv = a
+        if not (abs(work[piv, c]) > 0.0):
+            return False
+        if piv != c:
+            for b in range(k + 1):
+                tmp = work[c, b]
+                work[c, b] = work[piv, b]
+                work[piv, b] = tmp
+        for a in range(c + 1, k):
+            f = work[a, c] / work[c, c]
+            for b in range(c, k + 1):
+                work[a, b] -= f * work[c, b]
+    for a in range(k - 1, -1, -1):
+        acc = work[a, k]
+        for b in range(a + 1, k):
+            acc -= work[a, b] * work[b, k]
+        work[a, k] = acc / work[a, a]
+    if dual:
+        for j in range(nx):
+            acc = 0.0
+            for a in range(k):
+                acc += jac[a, j] * work[a, k]
+            dx[j] = -acc
+    else:
+        for j in range(nx):
+            dx[j] = -work[j, k]
+    return True
+
+
+@njit(cache=True)
+def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist):
+    """Solve one target with ``jacobian`` or ``dls``; same outputs as ``solve_kernel``."""
+    n = table.shape[0]
+    m, cidx, gap_of, gmin, gmax = chain_layout(table)
+    bmax = np.empty(m)
+    Lmin = np.empty(m)
+    Lmax = np.empty(m)
+    for k in range(m):
+        bmax[k] = table[cidx[k], 3]
+        Lmin[k] = table[cidx[k], 1]
+        Lmax[k] = table[cidx[k], 2]
+    th = np.zeros(m)
+    de = np.zeros(m)
+    L = np.zeros(m)
+    S = np.zeros(m + 1)
+    params_from_cfg(table, init_cfg, cidx, gap_of, gmin, gmax, th, de, L, S)
+    ext_pos = np.full(m, -1, dtype=np.int64)
+    var_pos = np.full(m + 1, -1, dtype=np.int64)
+    nx = 2 * m
+    for k in range(m):
+        if Lmax[k] > Lmin[k]:
+            ext_pos[k] = nx
+            nx += 1
+    for g in range(m + 1):
+        if gmax[g] > gmin[g]:
+            var_pos[g] = nx
+            nx += 1
+    scale = gmax[m]
+    for k in range(m):
+        scale += Lmax[k] + gmax[k]
+    scale = max(scale, 1e-300)
+    x = np.empty(nx)
+    for k in range(m):
+        x[2 * k] = th[k] * math.cos(de[k])
+        x[2 * k + 1] = th[k] * math.sin(de[k])
+    for k in range(m):
+        if ext_pos[k] >= 0:
+            x[ext_pos[k]] = L[k] / scale
+    for g in range(m + 1):
+        if var_pos[g] >= 0:
+            x[var_pos[g]] = S[g] / scale
+    _project(x, m, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
+    rows = 6 if has_dir else 3
+    R = np.empty((3, 3))
+    e = np.zeros(6)
+    e2 = np.zeros(6)
+    jac = np.zeros((6, nx))
+    dx = np.zeros(nx)
+    xt = np.empty(nx)
+    kmax = max(rows, nx)
+    work = np.empty((kmax, kmax + 1))
+    pos, ang = _residual(x, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e)
+    cost = 0.0
+    for i in range(rows):
+        cost += e[i] * e[i]
+    nh = hist.shape[0]
+    n_hist = 0
+    if nh > 0:
+        hist[0] = pos
+        n_hist = 1
+    it = 0
+    lam = 1e-3
+    while it < max_iter and not (pos <= tol and (not has_dir or ang <= _DIR_TOL)) and nx > 0:
+        it += 1
+        for j in range(nx):
+            for i in range(nx):
+                xt[i] = x[i]
+            xt[j] += _FD_STEP
+            _residual(xt, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e2)
+            for i in range(rows):
+                jac[i, j] = (e2[i] - e[i]) / _FD_STEP
+        if method == METHOD_DLS:
+            # active set: variables on a limit that the step pushes outwards lose that freedom
+            if not _damped_step(jac, e, rows, nx, lam, dx, work):
+                break
+            for k in range(m):
+                t = math.sqrt(x[2 * k] ** 2 + x[2 * k + 1] ** 2)
+                if t >= bmax[k] * (1.0 - 1e-9) and t > 0.0:
+                    n0 = x[2 * k] / t
+                    n1 = x[2 * k + 1] / t
+                    if dx[2 * k] * n0 + dx[2 * k + 1] * n1 > 0.0:
+                        for i in range(rows):
+                            proj = jac[i, 2 * k] * n0 + jac[i, 2 * k + 1] * n1
+                            jac[i, 2 * k] -= proj * n0
+                            jac[i, 2 * k + 1] -= proj * n1
+            for j in range(2 * m, nx):
+                if (x[j] * scale <= _lower(j, ext_pos, var_pos, Lmin, gmin) and dx[j] < 0.0) or (
+                    x[j] * scale >= _upper(j, ext_pos, var_pos, Lmax, gmax) and dx[j] > 0.0
+                ):
+                    for i in range(rows):
+                        jac[i, j] = 0.0
+            if not _damped_step(jac, e, rows, nx, lam, dx, work):
+                break
+        else:
+            if not _damped_step(jac, e, rows, nx, 1e-9, dx, work):
+                break
+            norm = 0.0
+            for j in range(nx):
+                norm += dx[j] * dx[j]
+            norm = math.sqrt(norm)
+            if norm > _MAX_STEP:
+                for j in range(nx):
+                    dx[j] *= _MAX_STEP / norm
+        for j in range(nx):
+            xt[j] = x[j] + dx[j]
+        _project(xt, m, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
+        p2, a2 = _residual(xt, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e2)
+        c2 = 0.0
+        for i in range(rows):
+            c2 += e2[i] * e2[i]
+        if method != METHOD_DLS or c2 < cost:
+            for j in range(nx):
+                x[j] = xt[j]
+            for i in range(rows):
+                e[i] = e2[i]
+            cost = c2
+            pos = p2
+            ang = a2
+            lam = max(lam * 0.3, 1e-12)
+        else:
+            lam *= 10.0
+            if lam > 1e8:
+                break
+        if n_hist < nh:
+            hist[n_hist] = pos
+            n_hist += 1
+    for k in range(m):
+        t = math.sqrt(x[2 * k] ** 2 + x[2 * k + 1] ** 2)
+        th[k] = t
+        if t > 0.0:
+            de[k] = math.atan2(x[2 * k + 1], x[2 * k])
+        if ext_pos[k] >= 0:
+            L[k] = x[ext_pos[k]] * scale
+    for g in range(m + 1):
+        if var_pos[g] >= 0:
+            S[g] = x[var_pos[g]] * scale
+    cfg = np.empty((n, 3))
+    cfg_from_params(table, cidx, gap_of, gmin, gmax, th, de, L, S, cfg)
+    info = np.empty(5)
+    info[0] = it
+    info[1] = pos
+    info[2] = 0.0
+    info[3] = 0.0
+    info[4] = n_hist
+    return cfg, info
+
+
+@njit(cache=True, inline="always")
+def _lower(j, ext_pos, var_pos, Lmin, gmin):
+    for k in range(ext_pos.shape[0]):
+        if ext_pos[k] == j:
+            return Lmin[k]
+    for g in range(var_pos.shape[0]):
+        if var_pos[g] == j:
+            return gmin[g]
+    return -np.inf
+
+
+@njit(cache=True, inline="always")
+def _upper(j, ext_pos, var_pos, Lmax, gmax):
+    for k in range(ext_pos.shape[0]):
+        if ext_pos[k] == j:
+            return Lmax[k]
+    for g in range(var_pos.shape[0]):
+        if var_pos[g] == j:
+            return gmax[g]
+    return np.inf
