@@ -106,11 +106,14 @@ def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info):
 
 
 @njit(cache=True)
-def solve_one(table, base, target, init_cfg, params, hist):
-    """Solve one target (6,: position, unit direction); returns (cfg (n, 3), info (N_INFO,))."""
+def solve_one(table, base, inputs, init_cfg, hist):
+    """Solve one target; inputs = [position (3), unit direction (3), params (N_PARAMS)].
+
+    Returns (cfg (n, 3), info (N_INFO,)). One packed input array keeps the call cheap.
+    """
     cfg = np.empty((table.shape[0], 3))
     info = np.empty(N_INFO)
-    _solve_into(table, base, target, init_cfg, params, hist, cfg, info)
+    _solve_into(table, base, inputs[:6], init_cfg, inputs[6:], hist, cfg, info)
     return cfg, info
 
 

@@ -176,8 +176,12 @@ class SolveResult:
 def _read3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
     """Three finite floats from a sequence or array (fast path for the per-call API)."""
     try:
-        a, b, c = value  # type: ignore[misc]
-        x, y, z = float(a), float(b), float(c)
+        if type(value) is np.ndarray and value.shape == (3,):
+            x, y, z = value.tolist()  # fast path: the usual call from numpy code
+            x, y, z = float(x), float(y), float(z)
+        else:
+            a, b, c = value  # type: ignore[misc]
+            x, y, z = float(a), float(b), float(c)
     except (TypeError, ValueError):
         size = np.size(value) if not isinstance(value, str) else len(value)
         raise InputError(f"{what} must be 3 numbers, got {size}") from None
@@ -261,10 +265,9 @@ def solve(
     has_dir = direction is not None
     dx, dy, dz = _read_unit3(direction, "target direction") if has_dir else (0.0, 0.0, 0.0)
     init = robot.straight_array if initial is None else _as_configuration(robot, initial).as_array()
-    target = np.array((x, y, z, dx, dy, dz))
-    params = np.array((1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION))
+    inputs = np.array((x, y, z, dx, dy, dz, 1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION))
     hist = np.empty(int(max_iter) + 1 if history else 0)
-    cfg, info = solve_one(robot.table, robot.base, target, init, params, hist)
+    cfg, info = solve_one(robot.table, robot.base, inputs, init, hist)
     result = SolveResult(robot, cfg, info, tol, method, hist[: int(info[I_NHIST])] if history else None)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)
