@@ -180,7 +180,9 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
     the derived last segment past its limit is re-aimed with that limit as a
     fourth row, and shortened if it still overshoots. The Jacobian is by forward
     differences, refreshed by Broyden updates after accepted steps.
-    On return (θ, δ, L, S) and the chain (l, J, D) are those of the best point.
+    On return (θ, δ, L, S) and the chain (l, J, D) are those of the best point;
+    from an infeasible start (the last bend past its limit) nothing is changed
+    and the error returned is +inf.
     """
     m = th.shape[0]
     nb = m - 1 if has_dir else m
@@ -226,7 +228,11 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
     r[3] = t_last
     err = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
     steps = 0
-    if nx > 0 and not (has_dir and t_last > bmax[m - 1] + 1e-12):
+    if has_dir and t_last > bmax[m - 1] + 1e-12:
+        # ẑ* bends the last segment past its limit from here: no feasible start.
+        # Nothing is changed; the error reported is +inf (never a solution).
+        return np.inf, 0
+    if nx > 0:
         mu = 1e-4
         fresh = False
         while steps < max_steps and err > tol:

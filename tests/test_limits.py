@@ -1,0 +1,186 @@
+"""Beyond the paper: limits inside the iteration, stalls, degenerate shapes, honest flags."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import fabrikc
+from fabrikc import Robot, Segment
+
+
+def _fk(robot, cfg):
+    fk = fabrikc.forward(robot, cfg)
+    return fk.tip_position, fk.tip_direction
+
+
+def _angle(a, b):
+    return math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b)))
+
+
+@st.composite
+def robots(draw):
+    """Random serial topologies: 1–5 segments, at least one continuum segment."""
+    n = draw(st.integers(1, 5))
+    segs = []
+    for _ in range(n):
+        kind = draw(st.sampled_from(["continuum", "continuum", "continuum", "rigid", "prismatic"]))
+        if kind == "continuum":
+            length = draw(st.floats(10.0, 80.0))
+            bend = draw(st.floats(30.0, 170.0))
+            if draw(st.booleans()) and draw(st.booleans()):
+                segs.append(Segment.continuum((length, length * draw(st.floats(1.1, 1.8))), bend))
+            else:
+                segs.append(Segment.continuum(length, bend))
+        elif kind == "rigid":
+            segs.append(Segment.rigid(draw(st.floats(5.0, 40.0))))
+        else:
+            lo = draw(st.floats(0.0, 30.0))
+            segs.append(Segment.prismatic(lo, lo + draw(st.floats(10.0, 100.0))))
+    if not any(s.type is fabrikc.SegmentType.CONTINUUM for s in segs):
+        segs.append(Segment.continuum(40.0, 90.0))
+    return Robot(tuple(segs))
+
+
+@given(robot=robots(), seed=st.integers(0, 2**32 - 1), with_direction=st.booleans())
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_random_robots_limits_honesty_determinism(robot, seed, with_direction):
+    rng = np.random.default_rng(seed)
+    p, z = _fk(robot, fabrikc.random_configuration(robot, rng))
+    d = z if with_direction else None
+    result = fabrikc.solve(robot, p, d, max_iter=400)
+    cfg = result.configuration
+    # never NaN, always inside every limit (the limits are enforced in the phases, not checked after)
+    assert np.all(np.isfinite(cfg.as_array()))
+    assert result.within_limits
+    for seg, th, ln in zip(robot.segments, cfg.theta, cfg.length):
+        assert seg.length_min - 1e-9 <= ln <= seg.length_max + 1e-9
+        if seg.max_bend_deg is not None:
+            assert -1e-12 <= th <= math.radians(seg.max_bend_deg) + 1e-9
+    # the flag is honest: independent FK of the returned configuration
+    tip_p, tip_z = _fk(robot, cfg.as_array())
+    err = np.linalg.norm(tip_p - p)
+    assert result.position_error == pytest.approx(err, abs=1e-9)
+    assert result.converged == (err <= 1e-3 and (d is None or _angle(tip_z, d) <= fabrikc.DIRECTION_TOL))
+    # deterministic
+    again = fabrikc.solve(robot, p, d, max_iter=400)
+    np.testing.assert_array_equal(again.configuration.as_array(), cfg.as_array())
+
+
+def test_random_robot_family_success_rate():
+    # One family of random topologies (as the benchmark's): 200 seeded targets, both kinds.
+    rng = np.random.default_rng(99)
+    ok = total = 0
+    for _ in range(100):
+        robot = _random_family_robot(rng)
+        for with_dir in (True, False):
+            p, z = _fk(robot, fabrikc.random_configuration(robot, rng))
+            ok += fabrikc.solve(robot, p, z if with_dir else None).converged
+            total += 1
+    assert ok / total >= 0.99, ok
+
+
+def _random_family_robot(rng):
+    segs = []
+    for _ in range(rng.integers(2, 5)):
+        segs.append(Segment.continuum(float(rng.uniform(20, 60)), float(rng.uniform(45, 120))))
+        if rng.random() < 0.3:
+            segs.append(Segment.rigid(float(rng.uniform(5, 25))))
+    if rng.random() < 0.5:
+        segs.insert(0, Segment.prismatic(0.0, float(rng.uniform(50, 150))))
+    return Robot(tuple(segs))
+
+
+def test_regression_straight_middle_segment_stall(case1):
+    # The plain paper method stalls here with the middle segment (almost) exactly straight.
+    positions, directions = fabrikc.random_targets(case1, 30, np.random.default_rng(5))
+    p, z = positions[29], directions[29]
+    paper = fabrikc.solve(case1, p, z, method="paper", max_iter=300)
+    assert not paper.converged and paper.position_error > 0.1
+    assert paper.configuration.theta[1] < 1e-4
+    result = fabrikc.solve(case1, p, z)
+    assert result.converged and result.iterations < 100
+
+
+def test_regression_exactly_straight_start_and_target():
+    # θ = 0 everywhere: straight target, straight start, a fixed point of the phases.
+    robot = Robot((Segment.continuum(50.0, 90.0), Segment.continuum(40.0, 90.0), Segment.continuum(30.0, 90.0)))
+    result = fabrikc.solve(robot, [0, 0, 120.0], [0, 0, 1])
+    assert result.converged and result.iterations == 0
+    # and a target whose solution bends only the middle segment, from straight
+    cfg = np.array([[0.0, 0.0, 50.0], [1.2, 0.4, 40.0], [0.0, 0.0, 30.0]])
+    p, z = _fk(robot, cfg)
+    result = fabrikc.solve(robot, p, z)
+    assert result.converged
+
+
+@pytest.mark.parametrize("theta_deg", [150.0, 170.0, 175.0, 178.5])
+def test_regression_near_half_circle(theta_deg):
+    # l = L/θ·tan(θ/2) grows without bound as θ → 180°: no NaN, honest result.
+    robot = Robot((Segment.continuum(40.0, 180.0), Segment.continuum(30.0, 180.0)))
+    cfg = np.array([[math.radians(theta_deg), 0.3, 40.0], [math.radians(20.0), -1.0, 30.0]])
+    p, z = _fk(robot, cfg)
+    for method in ("fabrikc", "paper"):
+        result = fabrikc.solve(robot, p, z, method=method, max_iter=300)
+        assert np.all(np.isfinite(result.configuration.as_array()))
+        assert math.isfinite(result.position_error)
+    assert fabrikc.solve(robot, p, z).converged
+
+
+def test_beyond_the_working_cap_is_not_claimed():
+    # θ = 179.9° lies beyond the solver's 179° working cap: closest shape, finite, not converged.
+    robot = Robot((Segment.continuum(40.0, 180.0),))
+    p, z = _fk(robot, np.array([[math.radians(179.9), 0.0, 40.0]]))
+    result = fabrikc.solve(robot, p, z, max_iter=200)
+    assert not result.converged
+    assert math.isfinite(result.position_error) and result.position_error < 1.0
+
+
+def test_default_bend_limit_applies(tmp_path):
+    path = tmp_path / "r.toml"
+    path.write_text('[[segments]]\ntype = "continuum"\nlength = 40.0\n')
+    robot = fabrikc.load_robot(path)
+    assert robot.segments[0].max_bend_deg == fabrikc.DEFAULT_MAX_BEND_DEG == 160.0
+    p, z = _fk(robot, np.array([[math.radians(170.0), 0.0, 40.0]]))
+    result = fabrikc.solve(robot, p, z)
+    assert not result.converged and result.configuration.theta[0] <= math.radians(160.0) + 1e-12
+
+
+def test_extensible_segment_uses_its_range():
+    robot = Robot((Segment.continuum((30.0, 60.0), 120.0), Segment.continuum(30.0, 90.0)))
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        cfg = fabrikc.random_configuration(robot, rng)
+        p, z = _fk(robot, cfg)
+        result = fabrikc.solve(robot, p, z)
+        assert result.converged
+        assert 30.0 <= result.configuration.length[0] <= 60.0
+    # beyond the longest shape: stops at the range's end
+    result = fabrikc.solve(robot, [0, 0, 200.0], [0, 0, 1], max_iter=100)
+    assert not result.converged
+    assert result.configuration.length[0] == pytest.approx(60.0)
+
+
+def test_unreachable_targets_are_bounded_in_time_and_finite(case2):
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        p = rng.uniform(-400, 400, 3)
+        z = rng.normal(size=3)
+        result = fabrikc.solve(case2, p, z, max_iter=200)
+        assert result.iterations <= 200 + 60 * 5  # reaching bound plus bounded finishing steps
+        assert np.all(np.isfinite(result.configuration.as_array()))
+        if result.converged:
+            tip_p, _ = _fk(case2, result.configuration.as_array())
+            assert np.linalg.norm(tip_p - p) <= 1e-3
+
+
+def test_position_only_targets(case1, case2):
+    for robot in (case1, case2):
+        positions, _ = fabrikc.random_targets(robot, 100, np.random.default_rng(21))
+        for p in positions:
+            result = fabrikc.solve(robot, p)
+            assert result.converged and result.direction_error == 0.0
