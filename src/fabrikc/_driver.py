@@ -76,7 +76,7 @@ def verify(table, base, cfg, target, has_dir, info):
 
 
 @njit(cache=True)
-def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info):
+def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info, trace):
     has_dir = params[P_HAS_DIR] != 0.0
     method = int(params[P_METHOD])
     if method == METHOD_JACOBIAN or method == METHOD_DLS:
@@ -96,6 +96,7 @@ def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info):
             method,
             hist,
             params[P_SWITCH],
+            trace,
         )
     cfg_out[:, :] = cfg
     info[I_ITER] = raw[0]
@@ -113,7 +114,16 @@ def solve_one(table, base, inputs, init_cfg, hist):
     """
     cfg = np.empty((table.shape[0], 3))
     info = np.empty(N_INFO)
-    _solve_into(table, base, inputs[:6], init_cfg, inputs[6:], hist, cfg, info)
+    _solve_into(table, base, inputs[:6], init_cfg, inputs[6:], hist, cfg, info, np.empty((0, 1)))
+    return cfg, info
+
+
+@njit(cache=True)
+def trace_one(table, base, inputs, init_cfg, hist, trace):
+    """As ``solve_one``, also recording the joint chain after every phase into ``trace``."""
+    cfg = np.empty((table.shape[0], 3))
+    info = np.empty(N_INFO)
+    _solve_into(table, base, inputs[:6], init_cfg, inputs[6:], hist, cfg, info, trace)
     return cfg, info
 
 
@@ -121,5 +131,6 @@ def solve_one(table, base, inputs, init_cfg, hist):
 def solve_many(table, base, targets, init_cfg, params, cfg_out, info_out):
     """Solve targets (N, 6) in parallel over all threads into cfg_out (N, n, 3), info_out (N, N_INFO)."""
     hist = np.empty(0)
+    trace = np.empty((0, 1))
     for j in prange(targets.shape[0]):
-        _solve_into(table, base, targets[j], init_cfg, params, hist, cfg_out[j], info_out[j])
+        _solve_into(table, base, targets[j], init_cfg, params, hist, cfg_out[j], info_out[j], trace)

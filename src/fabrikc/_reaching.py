@@ -248,12 +248,37 @@ def _seed_start(restart, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S):
 
 
 @njit(cache=True)
-def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist, switch_frac):
+def _snapshot(trace, row, base, J, D, l, L, S):
+    """Record the joint chain in trace[row]: [J (3m), D (3(m+1)), l (m), L (m), S (m+1)]."""
+    m = l.shape[0]
+    o = 0
+    for k in range(m):
+        for c in range(3):
+            trace[row, o] = J[k, c]
+            o += 1
+    for k in range(m + 1):
+        for c in range(3):
+            trace[row, o] = D[k, c]
+            o += 1
+    for k in range(m):
+        trace[row, o] = l[k]
+        o += 1
+    for k in range(m):
+        trace[row, o] = L[k]
+        o += 1
+    for g in range(m + 1):
+        trace[row, o] = S[g]
+        o += 1
+
+
+@njit(cache=True)
+def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist, switch_frac, trace):
     """Solve one target. Returns (cfg (n, 3), info) with info =
     [iterations, chain position error, restarts, polish steps, history length].
 
     ``hist`` (length ≥ 0) receives the error before the first and after every
-    reaching iteration, as far as it has room.
+    reaching iteration, as far as it has room; ``trace`` (rows ≥ 0) the joint
+    chain at the start and after every forward and every backward phase.
     """
     n = table.shape[0]
     m, cidx, gap_of, gmin, gmax = chain_layout(table)
@@ -287,6 +312,11 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     if nh > 0:
         hist[0] = err
     n_hist = 1 if nh > 0 else 0
+    nt = trace.shape[0]
+    n_trace = 0
+    if nt > 0:
+        _snapshot(trace, 0, base, J, D, l, L, S)
+        n_trace = 1
     best_err = err
     best_D = D.copy()
     best_L = L.copy()
@@ -313,7 +343,13 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
         switch = switch_frac * reach
         while err > tol and it < max_iter:
             forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
+            if n_trace < nt:
+                _snapshot(trace, n_trace, base, J, D, l, L, S)
+                n_trace += 1
             px, py, pz = backward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
+            if n_trace < nt:
+                _snapshot(trace, n_trace, base, J, D, l, L, S)
+                n_trace += 1
             it += 1
             run_it += 1
             err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)

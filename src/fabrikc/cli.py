@@ -84,6 +84,10 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--method", choices=("fabrikc", "paper", "jacobian", "dls"), default="fabrikc", help="solver (default fabrikc)")
     p_solve.add_argument("--history", action="store_true", help="include the per-iteration error history")
 
+    p_bench = sub.add_parser("bench", help="run the benchmarks (benchmarks/ in a source checkout); writes BENCHMARKS.md")
+    p_bench.add_argument("--quick", action="store_true", help="small sets: a smoke run of about a minute")
+    p_bench.add_argument("--out", metavar="DIR", help="folder for BENCHMARKS.md (default: the checkout's root)")
+
     p_fk = sub.add_parser("fk", help="forward kinematics of a configuration; prints JSON")
     p_fk.add_argument("robot", help="robot file (TOML)")
     p_fk.add_argument("config", metavar="CONFIG.json", help="configuration list (as in a solution's 'configuration')")
@@ -172,6 +176,22 @@ def _cmd_fk(args: argparse.Namespace, out: TextIO) -> int:
     return EXIT_OK
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "run.py"
+    if not script.is_file():
+        raise _UsageError(f"fabrikc bench: {script} not found: run it from a source checkout (pip install -e .)")
+    spec = importlib.util.spec_from_file_location("fabrikc_benchmarks_run", script)
+    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    argv = ["--quick"] if args.quick else []
+    if args.out:
+        argv += ["--out", args.out]
+    return int(module.main(argv))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 1 not converged, 2 bad input)."""
     out = sys.stdout
@@ -179,6 +199,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         if args.command == "solve":
             return _cmd_solve(args, out)
+        if args.command == "bench":
+            return _cmd_bench(args)
         return _cmd_fk(args, out)
     except _UsageError as exc:
         print(str(exc), file=sys.stderr)

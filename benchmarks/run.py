@@ -1,0 +1,459 @@
+"""fabrikc benchmarks: run with ``fabrikc bench`` (or ``python benchmarks/run.py``).
+
+Reproduces the paper's case 1 (Fig. 5) and case 2 (Table IV), measures success
+and time on random reachable targets and on the external CRVisToolkit sets,
+compares FABRIKc with the compiled Jacobian baselines and scipy, and writes
+BENCHMARKS.md and benchmarks/results.json. Every success is verified by an
+independent forward kinematics (``_reference.py``). All methods are timed in
+the same run, side by side; medians are quoted (the machine is shared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import fabrikc
+from fabrikc import Robot, Segment
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _reference import verified  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+CRVIS = ROOT.parent / "shared" / "benchmarks" / "crvis"
+METHODS = ("fabrikc", "paper", "dls", "jacobian")
+
+
+def machine() -> dict:
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numba
+    import scipy
+
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "numba_threads": numba.config.NUMBA_NUM_THREADS,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "scipy": scipy.__version__,
+        "fabrikc": fabrikc.__version__,
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+    }
+
+
+def five_segment_arm() -> Robot:
+    return Robot(tuple(Segment.continuum(L, 90.0) for L in (60.0, 50.0, 40.0, 30.0, 20.0)), name="five-segment")
+
+
+def random_family_robot(rng: np.random.Generator) -> Robot:
+    """The random-topology family: 2–4 continuum segments (20–60 mm, limits 45–120°),
+    rigid links (5–25 mm) after some, and half of them on a prismatic feed (0–50..150 mm)."""
+    segs = []
+    for _ in range(int(rng.integers(2, 5))):
+        segs.append(Segment.continuum(float(rng.uniform(20, 60)), float(rng.uniform(45, 120))))
+        if rng.random() < 0.3:
+            segs.append(Segment.rigid(float(rng.uniform(5, 25))))
+    if rng.random() < 0.5:
+        segs.insert(0, Segment.prismatic(0.0, float(rng.uniform(50, 150))))
+    return Robot(tuple(segs), name="random")
+
+
+def stats(values) -> dict:
+    a = np.asarray(values, dtype=float)
+    if a.size == 0:
+        return {"median": None, "mean": None, "p99": None, "max": None}
+    return {"median": float(np.median(a)), "mean": float(a.mean()), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+
+
+def per_call(robot, positions, directions, method, max_iter=1000):
+    """Solve one by one with fabrikc.solve: (configs, iterations, seconds per call)."""
+    n = len(positions)
+    cfgs = np.empty((n, robot.n_segments, 3))
+    its = np.empty(n)
+    secs = np.empty(n)
+    fabrikc.solve(robot, positions[0], None if directions is None else directions[0], method=method)  # warm
+    for i in range(n):
+        d = None if directions is None else directions[i]
+        t0 = time.perf_counter()
+        res = fabrikc.solve(robot, positions[i], d, method=method, max_iter=max_iter)
+        secs[i] = time.perf_counter() - t0
+        cfgs[i] = res.configuration.as_array()
+        its[i] = res.iterations
+    return cfgs, its, secs
+
+
+def scipy_solve(robot, positions, directions):
+    """scipy.optimize.least_squares on the same model, limits and pose residual (what a user would write)."""
+    from scipy.optimize import least_squares
+
+    segs = robot.segments
+    cont = [i for i, s in enumerate(segs) if s.type is fabrikc.SegmentType.CONTINUUM]
+    var = [i for i, s in enumerate(segs) if not s.fixed_length]
+    lo, hi = [], []
+    for i in cont:
+        b = math.radians(segs[i].max_bend_deg)
+        lo += [-b, -b]
+        hi += [b, b]
+    for i in var:
+        lo.append(segs[i].length_min)
+        hi.append(segs[i].length_max)
+    scale = robot.reach
+    straight = robot.straight_array.copy()
+
+    def to_cfg(x):
+        cfg = straight.copy()
+        for q, i in enumerate(cont):
+            bx, by = x[2 * q], x[2 * q + 1]
+            cfg[i, 0] = math.hypot(bx, by)
+            cfg[i, 1] = math.atan2(by, bx)
+        for q, i in enumerate(var):
+            cfg[i, 2] = x[2 * len(cont) + q]
+        return cfg
+
+    out = np.empty((len(positions), robot.n_segments, 3))
+    secs = np.empty(len(positions))
+    x0 = np.array([1e-3, 0.0] * len(cont) + [straight[i, 2] for i in var])
+    for j, p in enumerate(positions):
+        z = None if directions is None else directions[j]
+
+        def residual(x, p=p, z=z):
+            fk = fabrikc.forward(robot, to_cfg(x))
+            r = fk.tip_position - p
+            return r if z is None else np.concatenate([r, scale * (fk.tip_direction - z)])
+
+        t0 = time.perf_counter()
+        sol = least_squares(residual, x0, bounds=(lo, hi), xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+        secs[j] = time.perf_counter() - t0
+        cfg = to_cfg(sol.x)
+        for q, i in enumerate(cont):  # the disc limit: clip θ (the box is looser)
+            cfg[i, 0] = min(cfg[i, 0], math.radians(segs[i].max_bend_deg))
+        out[j] = cfg
+    return out, secs
+
+
+def success_table(robot, positions, directions, methods=("fabrikc", "paper")):
+    """Batch-solve every target per method; verified success, iterations, wall time per solve."""
+    rows = {}
+    for method in methods:
+        fabrikc.solve_batch(robot, positions[:4], None if directions is None else directions[:4], method=method)
+        t0 = time.perf_counter()
+        b = fabrikc.solve_batch(robot, positions, directions, method=method)
+        wall = time.perf_counter() - t0
+        ok = verified(robot, b.configurations, positions, directions)
+        rows[method] = {
+            "success": float(ok.mean()),
+            "claimed_but_unverified": int((b.converged & ~ok).sum()),
+            "iterations": stats(b.iterations),
+            "batch_us_per_solve": 1e6 * wall / len(positions),
+        }
+    return rows
+
+
+def reachable(robot, n, rng):
+    return fabrikc.random_targets(robot, n, rng)
+
+
+def bench_random(n, n_timed, rng, report):
+    robots = {
+        "case1": fabrikc.load_robot(EXAMPLES / "case1.toml"),
+        "case2": fabrikc.load_robot(EXAMPLES / "case2.toml"),
+        "five-segment": five_segment_arm(),
+    }
+    out = {}
+    for name, robot in robots.items():
+        P, Z = reachable(robot, n, rng)
+        for with_dir in (True, False):
+            D = Z if with_dir else None
+            key = f"{name}/{'pose' if with_dir else 'position'}"
+            entry = {"targets": n, "methods": success_table(robot, P, D)}
+            # single-call timing of every method on the same subset, side by side
+            timed = {}
+            for method in METHODS:
+                cfgs, its, secs = per_call(robot, P[:n_timed], None if D is None else D[:n_timed], method)
+                ok = verified(robot, cfgs, P[:n_timed], None if D is None else D[:n_timed])
+                timed[method] = {"success": float(ok.mean()), "us": stats(1e6 * secs), "iterations": stats(its)}
+            entry["per_call"] = {"targets": n_timed, **timed}
+            out[key] = entry
+            report(f"{key}: fabrikc {entry['methods']['fabrikc']['success']:.4f}, paper {entry['methods']['paper']['success']:.4f}; "
+                   f"median us/call fabrikc {timed['fabrikc']['us']['median']:.1f} dls {timed['dls']['us']['median']:.1f}")
+    # the random-topology family: one robot per target
+    fam = {"fabrikc": [], "paper": []}
+    fam_it = {"fabrikc": [], "paper": []}
+    fam_t = {"fabrikc": [], "paper": []}
+    for with_dir in (True, False):
+        key = f"random-topologies/{'pose' if with_dir else 'position'}"
+        for m in fam:
+            fam[m], fam_it[m], fam_t[m] = [], [], []
+        for _ in range(n):
+            robot = random_family_robot(rng)
+            cfg = fabrikc.random_configuration(robot, rng)
+            fk = fabrikc.forward(robot, cfg)
+            p, z = fk.tip_position.copy(), fk.tip_direction.copy()
+            for m in fam:
+                t0 = time.perf_counter()
+                res = fabrikc.solve(robot, p, z if with_dir else None, method=m)
+                fam_t[m].append(time.perf_counter() - t0)
+                ok = verified(robot, res.configuration.as_array()[None], p[None], z[None] if with_dir else None)[0]
+                fam[m].append(bool(ok))
+                fam_it[m].append(res.iterations)
+        out[key] = {
+            "targets": n,
+            "methods": {m: {"success": float(np.mean(fam[m])), "iterations": stats(fam_it[m]), "per_call_us": stats(1e6 * np.array(fam_t[m]))} for m in fam},
+        }
+        report(f"{key}: fabrikc {out[key]['methods']['fabrikc']['success']:.4f}, paper {out[key]['methods']['paper']['success']:.4f}")
+    return out
+
+
+def bench_scipy(n, rng, report):
+    robot = fabrikc.load_robot(EXAMPLES / "case1.toml")
+    P, Z = reachable(robot, n, rng)
+    cfgs, secs = scipy_solve(robot, P, Z)
+    ok = verified(robot, cfgs, P, Z)
+    fcfg, fits, fsecs = per_call(robot, P, Z, "fabrikc")
+    fok = verified(robot, fcfg, P, Z)
+    out = {
+        "targets": n,
+        "scipy_least_squares": {"success": float(ok.mean()), "us": stats(1e6 * secs)},
+        "fabrikc": {"success": float(fok.mean()), "us": stats(1e6 * fsecs)},
+    }
+    out["ratio_median"] = out["scipy_least_squares"]["us"]["median"] / out["fabrikc"]["us"]["median"]
+    report(f"scipy least_squares on case 1: {out['scipy_least_squares']['us']['median']:.0f} us median, ratio {out['ratio_median']:.0f}x")
+    return out
+
+
+def bench_fig5(report):
+    """Case 1 from two initial configurations: error against iteration (Fig. 5c, d)."""
+    robot = fabrikc.load_robot(EXAMPLES / "case1.toml")
+    target_cfg = np.array([[math.radians(30), 0.0, 50], [math.radians(45), math.radians(90), 40], [math.radians(60), math.radians(-45), 30]])
+    fk = fabrikc.forward(robot, target_cfg)
+    p, z = fk.tip_position.copy(), fk.tip_direction.copy()
+    starts = {
+        "straight": robot.straight_array.copy(),
+        "bent": np.array([[math.radians(40), math.radians(180), 50], [math.radians(40), math.radians(-60), 40], [math.radians(40), math.radians(60), 30]]),
+    }
+    out = {"target": {"position": p.tolist(), "direction": z.tolist(), "configuration": target_cfg.tolist()}}
+    for sname, start in starts.items():
+        for method in ("paper", "fabrikc", "jacobian", "dls"):
+            res = fabrikc.solve(robot, p, z, initial=start, method=method, history=True, max_iter=2000)
+            h = res.history
+            reach = next((i for i, e in enumerate(h) if e < 1e-3), None)
+            out[f"{sname}/{method}"] = {
+                "converged": res.converged,
+                "iterations": res.iterations,
+                "error_after_first": float(h[1]) if len(h) > 1 else None,
+                "history": h.tolist()[:200],
+                "first_iteration_below_tol": reach,
+            }
+        report(f"fig5 {sname}: paper {out[f'{sname}/paper']['iterations']} it, fabrikc {out[f'{sname}/fabrikc']['iterations']} it")
+    return out
+
+
+def inspection_targets(center=(0.0, 0.0, 200.0), distance=30.0):
+    """Tip positions on a sphere of radius ``distance`` around ``center``, tip pointing at it:
+    viewing directions within 40° of +z (12 azimuths × 4 polar angles, and straight up)."""
+    c = np.array(center)
+    dirs = [np.array([0.0, 0.0, 1.0])]
+    for pol in np.radians([10, 20, 30, 40]):
+        for az in np.radians(np.arange(0, 360, 30)):
+            dirs.append(np.array([math.sin(pol) * math.cos(az), math.sin(pol) * math.sin(az), math.cos(pol)]))
+    Z = np.array(dirs)
+    return c - distance * Z, Z
+
+
+def bench_table4(report):
+    robot = fabrikc.load_robot(EXAMPLES / "case2.toml")
+    P, Z = inspection_targets()
+    out = {"targets": len(P), "center": [0.0, 0.0, 200.0], "viewing_distance": 30.0}
+    for method in METHODS:
+        cfgs, its, secs = per_call(robot, P, Z, method, max_iter=2000)
+        ok = verified(robot, cfgs, P, Z)
+        out[method] = {
+            "success": float(ok.mean()),
+            "solved": int(ok.sum()),
+            "average_iterations": float(its[ok].mean()) if ok.any() else None,
+            "max_iterations": int(its[ok].max()) if ok.any() else None,
+            "average_time_s": float(secs[ok].mean()) if ok.any() else None,
+            "max_time_s": float(secs[ok].max()) if ok.any() else None,
+        }
+        report(f"table4 {method}: {out[method]['solved']}/{len(P)} solved, avg it {out[method]['average_iterations']}")
+    return out, (P, Z)
+
+
+def bench_crvis(n, report):
+    out = {}
+    if not CRVIS.is_dir():
+        report(f"CRVisToolkit sets not found at {CRVIS}: skipped")
+        return out
+    for stem in ("crvis_3seg_40mm", "crvis_2seg_40mm"):
+        robot = fabrikc.load_robot(CRVIS / f"{stem}.toml")
+        data = np.loadtxt(CRVIS / f"{stem}.csv", delimiter=",", skiprows=1)[:n]
+        P, Z = data[:, :3], data[:, 3:]
+        entry = {"targets": len(P), "methods": success_table(robot, P, Z)}
+        cfgs, its, secs = per_call(robot, P[:1000], Z[:1000], "fabrikc")
+        entry["per_call_fabrikc_us"] = stats(1e6 * secs)
+        out[stem] = entry
+        report(f"{stem}: fabrikc {entry['methods']['fabrikc']['success']:.4f}, paper {entry['methods']['paper']['success']:.4f}")
+    data = np.loadtxt(CRVIS / "crvis_3seg_40-60mm_per_case.csv", delimiter=",", skiprows=1)[:n]
+    res = {"fabrikc": [], "paper": []}
+    for row in data:
+        robot = Robot(tuple(Segment.continuum(float(L), 90.0) for L in row[:3]))
+        p, z = row[3:6], row[6:9]
+        for m in res:
+            r = fabrikc.solve(robot, p, z, method=m)
+            res[m].append(bool(verified(robot, r.configuration.as_array()[None], p[None], z[None])[0]))
+    out["crvis_3seg_40-60mm_per_case"] = {"targets": len(data), "methods": {m: {"success": float(np.mean(v))} for m, v in res.items()}}
+    report(f"crvis per-case lengths: fabrikc {np.mean(res['fabrikc']):.4f}, paper {np.mean(res['paper']):.4f}")
+    return out
+
+
+def bench_batch(n, report):
+    robot = fabrikc.load_robot(EXAMPLES / "case1.toml")
+    P, Z = fabrikc.random_targets(robot, n, np.random.default_rng(7))
+    fabrikc.solve_batch(robot, P[:8], Z[:8])
+    runs = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        b = fabrikc.solve_batch(robot, P, Z)
+        runs.append(time.perf_counter() - t0)
+    rate = n / statistics.median(runs)
+    ok = verified(robot, b.configurations, P, Z)
+    report(f"batch: {rate:,.0f} case-1 solves/s, success {ok.mean():.4f}")
+    return {"targets": n, "solves_per_second": rate, "success": float(ok.mean()), "runs_s": runs}
+
+
+def bench_cli(report):
+    exe = Path(sys.executable).with_name("fabrikc")
+    cmd = [str(exe) if exe.exists() else "fabrikc", "solve", str(EXAMPLES / "case1.toml"),
+           "--target", "51.9241", "-25.2981", "95.2654", "--direction", "0.9236", "0.0795", "0.375"]
+    subprocess.run(cmd, capture_output=True, check=False)  # warm the compile cache
+    walls = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, check=False)
+        walls.append(time.perf_counter() - t0)
+    report(f"cli: median {statistics.median(walls):.2f} s wall (exit {proc.returncode})")
+    return {"median_s": statistics.median(walls), "runs_s": walls, "exit_code": proc.returncode}
+
+
+def fmt(x, digits=1):
+    return "–" if x is None else f"{x:.{digits}f}"
+
+
+def write_markdown(res: dict, path: Path) -> None:
+    m = res["machine"]
+    L = []
+    L.append("# Benchmarks\n")
+    L.append(f"Written by `fabrikc bench` on {m['date']}: {m['cpu']}, {m['cores']} cores, {m['platform']}; "
+             f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}, scipy {m['scipy']}, fabrikc {m['fabrikc']}. "
+             "All methods were measured side by side in one run; times are wall-clock per call of the Python API "
+             "(`fabrikc.solve`) unless marked batch. The machine is shared and noisy: read medians. "
+             "Success is verified by an independent numpy forward kinematics written from eqs. (1)–(2): "
+             "tip within 1e-3 robot units, direction within 0.01°, every θ and length inside its limits.\n")
+    L.append("## Random reachable targets (forward kinematics of random configurations inside the limits)\n")
+    L.append("| set | targets | FABRIKc success | paper success | FABRIKc it mean / p99 | paper it mean / p99 | batch µs/solve FABRIKc |")
+    L.append("|---|---|---|---|---|---|---|")
+    for key, e in res["random"].items():
+        f, p = e["methods"]["fabrikc"], e["methods"]["paper"]
+        batch = fmt(f.get("batch_us_per_solve"), 2) if "batch_us_per_solve" in f else "– (one robot per target)"
+        L.append(f"| {key} | {e['targets']} | {f['success']:.4f} | {p['success']:.4f} | {f['iterations']['mean']:.1f} / {f['iterations']['p99']:.0f} | "
+                 f"{p['iterations']['mean']:.1f} / {p['iterations']['p99']:.0f} | {batch} |")
+    L.append("\n### One call at a time, every method on the same targets\n")
+    L.append("| set | method | success | median µs | mean µs | p99 µs | median it | ratio of medians to FABRIKc |")
+    L.append("|---|---|---|---|---|---|---|---|")
+    for key, e in res["random"].items():
+        if "per_call" not in e:
+            continue
+        base = e["per_call"]["fabrikc"]["us"]["median"]
+        for method in METHODS:
+            t = e["per_call"][method]
+            L.append(f"| {key} ({e['per_call']['targets']}) | {method} | {t['success']:.4f} | {t['us']['median']:.1f} | {t['us']['mean']:.1f} | "
+                     f"{t['us']['p99']:.1f} | {t['iterations']['median']:.0f} | {t['us']['median'] / base:.2f} |")
+    s = res["scipy"]
+    L.append(f"\n`scipy.optimize.least_squares` on the same model, box limits and pose residual (case 1, {s['targets']} targets): "
+             f"success {s['scipy_least_squares']['success']:.3f}, median {s['scipy_least_squares']['us']['median']:.0f} µs; "
+             f"FABRIKc on the same targets: success {s['fabrikc']['success']:.3f}, median {s['fabrikc']['us']['median']:.1f} µs — "
+             f"**{s['ratio_median']:.0f}×**.\n")
+    b = res["batch"]
+    L.append(f"Batch (`solve_batch`, {m['numba_threads']} threads): **{b['solves_per_second']:,.0f} case-1 solves/s** "
+             f"on {b['targets']:,} targets (success {b['success']:.4f}).\n")
+    c = res["cli"]
+    L.append(f"CLI: `fabrikc solve` on one target, fresh process, warm compile cache: median **{c['median_s']:.2f} s** wall.\n")
+    L.append("## Case 1 (Fig. 5): error against iteration\n")
+    L.append("| start | method | converged | iterations | error after iteration 1 (mm) |")
+    L.append("|---|---|---|---|---|")
+    for key, e in res["fig5"].items():
+        if key == "target":
+            continue
+        start, method = key.split("/")
+        L.append(f"| {start} | {method} | {e['converged']} | {e['iterations']} | {fmt(e['error_after_first'], 4)} |")
+    t4 = res["table4"]
+    L.append(f"\n## Case 2 (Table IV): inspection workload\n\n{t4['targets']} views of the point {t4['center']} at {t4['viewing_distance']} mm, "
+             "the tip pointing at it (viewing directions within 40° of +z; steeper views are out of this robot's reach). "
+             "Averages over the solved views.\n")
+    L.append("| method | solved | average iterations | max iterations | average time (s) | max time (s) |")
+    L.append("|---|---|---|---|---|---|")
+    L.append("| paper, MATLAB (Table IV) FABRIKc | – | 44.56 | 112 | 0.0222 | 0.0826 |")
+    L.append("| paper, MATLAB (Table IV) Jacobian | – | 1604.8 | 1722 | 0.1926 | 0.2177 |")
+    for method in METHODS:
+        e = t4[method]
+        L.append(f"| {method} | {e['solved']}/{t4['targets']} | {fmt(e['average_iterations'])} | {e['max_iterations']} | "
+                 f"{fmt(e['average_time_s'], 7)} | {fmt(e['max_time_s'], 7)} |")
+    if res["crvis"]:
+        L.append("\n## External set: CRVisToolkit (`shared/benchmarks/crvis`)\n")
+        L.append("Their own figures (README there, first 100 cases × 6 starts, 0.1 mm / 1 mrad): their FABRIKc 86 % at "
+                 "0.9 ms median solver loop, their Newton–Raphson about 1 % at 54 ms. Ours, 1e-3 mm / 0.01°, one straight start:\n")
+        L.append("| set | targets | FABRIKc success | paper success | FABRIKc median µs/call |")
+        L.append("|---|---|---|---|---|")
+        for key, e in res["crvis"].items():
+            per = e.get("per_call_fabrikc_us")
+            L.append(f"| {key} | {e['targets']} | {e['methods']['fabrikc']['success']:.4f} | {e['methods']['paper']['success']:.4f} | "
+                     f"{fmt(per['median']) if per else '–'} |")
+    L.append("\nRaw figures: `benchmarks/results.json`.\n")
+    path.write_text("\n".join(L))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="fabrikc bench", description="Run the fabrikc benchmarks.")
+    parser.add_argument("--quick", action="store_true", help="small sets (a smoke run, about a minute)")
+    parser.add_argument("--out", default=str(ROOT), help="folder for BENCHMARKS.md (results.json goes to benchmarks/ beside this file)")
+    args = parser.parse_args(argv)
+    n, n_timed, n_scipy, n_batch = (500, 200, 20, 20000) if args.quick else (10000, 2000, 200, 200000)
+    rng = np.random.default_rng(20261212)
+    say = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
+    results = {"machine": machine(), "quick": args.quick}
+    results["fig5"] = bench_fig5(say)
+    results["table4"], _ = bench_table4(say)
+    results["random"] = bench_random(n, n_timed, rng, say)
+    results["crvis"] = bench_crvis(n, say)
+    results["scipy"] = bench_scipy(n_scipy, rng, say)
+    results["batch"] = bench_batch(n_batch, say)
+    results["cli"] = bench_cli(say)
+    out_dir = Path(args.out)
+    (Path(__file__).resolve().parent / "results.json").write_text(json.dumps(results, indent=1))
+    write_markdown(results, out_dir / "BENCHMARKS.md")
+    say(f"wrote {out_dir / 'BENCHMARKS.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
