@@ -12,6 +12,7 @@ from ._errors import FabrikcError, InputError, RobotError, UnreachableTarget
 from ._io import load_configuration, load_robot, robot_from_dict
 from ._model import DEFAULT_MAX_BEND_DEG, Configuration, Robot, Segment, SegmentType
 from ._sampling import random_configuration, random_targets
+from ._trace import ChainSnapshot, Trace, trace
 from ._solver import (
     DEFAULT_MAX_ITER,
     DEFAULT_TOL,
@@ -26,6 +27,9 @@ from ._solver import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "ChainSnapshot",
+    "Trace",
+    "trace",
     "BatchResult",
     "Configuration",
     "DEFAULT_MAX_BEND_DEG",

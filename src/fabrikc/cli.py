@@ -11,6 +11,7 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn, TextIO
 
 from ._errors import FabrikcError
@@ -83,6 +84,18 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--max-iter", type=_count, default=DEFAULT_MAX_ITER, help=f"iteration bound (default {DEFAULT_MAX_ITER})")
     p_solve.add_argument("--method", choices=("fabrikc", "paper", "jacobian", "dls"), default="fabrikc", help="solver (default fabrikc)")
     p_solve.add_argument("--history", action="store_true", help="include the per-iteration error history")
+
+    p_plot = sub.add_parser("plot", help="solve and draw: .png/.svg (shape + convergence), .gif (the phases), .html (3D view)")
+    p_plot.add_argument("robot", help="robot file (TOML)")
+    pgroup = p_plot.add_mutually_exclusive_group(required=True)
+    pgroup.add_argument("--target", nargs=3, type=_finite_float, metavar=("X", "Y", "Z"), help="tip position")
+    pgroup.add_argument("--targets", metavar="FILE.csv", help="many targets, solutions overlaid (.png, .svg or .html)")
+    p_plot.add_argument("--direction", nargs=3, type=_finite_float, metavar=("DX", "DY", "DZ"), help="tip direction (omit: free)")
+    p_plot.add_argument("--out", required=True, metavar="FILE", help="output: .png, .svg, .gif or .html")
+    p_plot.add_argument("--initial", metavar="CONFIG.json", help="start configuration (default: straight)")
+    p_plot.add_argument("--tol", type=_positive_float, default=DEFAULT_TOL)
+    p_plot.add_argument("--max-iter", type=_count, default=200)
+    p_plot.add_argument("--method", choices=("fabrikc", "paper"), default="fabrikc")
 
     p_bench = sub.add_parser("bench", help="run the benchmarks (benchmarks/ in a source checkout); writes BENCHMARKS.md")
     p_bench.add_argument("--quick", action="store_true", help="small sets: a smoke run of about a minute")
@@ -176,9 +189,45 @@ def _cmd_fk(args: argparse.Namespace, out: TextIO) -> int:
     return EXIT_OK
 
 
+def _cmd_plot(args: argparse.Namespace, out: TextIO) -> int:
+    from . import plotting
+    from ._trace import trace
+
+    robot = load_robot(args.robot)
+    initial = load_configuration(robot, args.initial) if args.initial else None
+    ext = Path(args.out).suffix.lower()
+    if args.targets is not None:
+        if args.direction is not None:
+            raise _UsageError("fabrikc plot: --direction goes with --target; a CSV carries its own directions")
+        if ext not in (".png", ".svg", ".html"):
+            raise _UsageError(f"fabrikc plot: --targets draws .png, .svg or .html, got {Path(args.out).name!r}")
+        count_targets(args.targets)
+        results, targets = [], []
+        for positions, directions in iter_target_chunks(args.targets):
+            for i in range(positions.shape[0]):
+                d = None if directions is None else directions[i]
+                results.append(solve(robot, positions[i], d, initial=initial, tol=args.tol, max_iter=args.max_iter, method=args.method))
+                targets.append((positions[i], d))
+        plotting.plot_many(robot, results, targets, args.out)
+        _dump({"out": args.out, "targets": len(results), "converged": sum(r.converged for r in results)}, out)
+        return EXIT_OK
+    if ext not in (".png", ".svg", ".gif", ".html"):
+        raise _UsageError(f"fabrikc plot: --out must end in .png, .svg, .gif or .html, got {Path(args.out).name!r}")
+    rec = trace(robot, args.target, args.direction, initial=initial, tol=args.tol, max_iter=args.max_iter, method=args.method)
+    if ext == ".gif":
+        plotting.animate_phases(rec, args.out)
+    elif ext == ".html":
+        plotting.write_html(robot, [rec.result.configuration], args.out, targets=[(rec.target_position, rec.target_direction)])
+    else:
+        plotting.plot_solution(rec, args.out)
+    obj = _solution(rec.result, False)
+    obj["out"] = args.out
+    _dump(obj, out)
+    return EXIT_OK if rec.result.converged else EXIT_NOT_CONVERGED
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     import importlib.util
-    from pathlib import Path
 
     script = Path(__file__).resolve().parents[2] / "benchmarks" / "run.py"
     if not script.is_file():
@@ -201,6 +250,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_solve(args, out)
         if args.command == "bench":
             return _cmd_bench(args)
+        if args.command == "plot":
+            return _cmd_plot(args, out)
         return _cmd_fk(args, out)
     except _UsageError as exc:
         print(str(exc), file=sys.stderr)
