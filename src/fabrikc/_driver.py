@@ -119,6 +119,50 @@ def solve_one(table, base, inputs, init_cfg, hist):
 
 
 @njit(cache=True)
+def solve_packed(blob, init_cfg, inputs):
+    """The per-call entry: three arguments, since each one costs time in the call from Python.
+
+    blob: (n+4, 5) = the 4x4 base frame (rows 0–3, columns 0–3) over the robot table;
+    inputs: [position (3), unit direction (3), params (N_PARAMS), want_history].
+    Returns (cfg (n, 3), info (N_INFO,), history).
+    """
+    n = blob.shape[0] - 4
+    base = np.empty((4, 4))
+    table = np.empty((n, 5))
+    for r in range(4):
+        for c in range(4):
+            base[r, c] = blob[r, c]
+    for i in range(n):
+        for c in range(5):
+            table[i, c] = blob[4 + i, c]
+    cfg = np.zeros((n, 3))
+    info = np.zeros(N_INFO)
+    # Input checks here, not in Python: the call stays cheap. A negative info[I_ITER]
+    # reports the fault: -1 position not finite, -2 direction not finite, -3 direction zero.
+    target = np.empty(6)
+    for i in range(6):
+        target[i] = inputs[i]
+    for i in range(3):
+        if not math.isfinite(target[i]):
+            info[I_ITER] = -1.0
+            return cfg, info, np.empty(0)
+    if inputs[6 + P_HAS_DIR] != 0.0:
+        for i in range(3, 6):
+            if not math.isfinite(target[i]):
+                info[I_ITER] = -2.0
+                return cfg, info, np.empty(0)
+        norm = math.sqrt(target[3] ** 2 + target[4] ** 2 + target[5] ** 2)
+        if not norm > 1e-12:
+            info[I_ITER] = -3.0
+            return cfg, info, np.empty(0)
+        for i in range(3, 6):
+            target[i] /= norm
+    hist = np.empty(int(inputs[6 + P_MAX_ITER]) + 1 if inputs[6 + N_PARAMS] != 0.0 else 0)
+    _solve_into(table, base, target, init_cfg, inputs[6 : 6 + N_PARAMS], hist, cfg, info, np.empty((0, 1)))
+    return cfg, info, hist[: int(info[I_NHIST])]
+
+
+@njit(cache=True)
 def trace_one(table, base, inputs, init_cfg, hist, trace):
     """As ``solve_one``, also recording the joint chain after every phase into ``trace``."""
     cfg = np.empty((table.shape[0], 3))

@@ -178,6 +178,7 @@ class Robot:
     table: np.ndarray = field(init=False, repr=False, compare=False)
     base: np.ndarray = field(init=False, repr=False, compare=False)
     straight_array: np.ndarray = field(init=False, repr=False, compare=False)
+    kernel_blob: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         segments = tuple(self.segments)
@@ -207,8 +208,12 @@ class Robot:
         base[:3, 3] = pos
         straight = np.zeros((len(segments), 3))
         straight[:, 2] = 0.5 * (table[:, 1] + table[:, 2])
-        for arr in (table, base, straight):
+        blob = np.zeros((len(segments) + 4, 5))  # base over table: one argument for the kernel
+        blob[:4, :4] = base
+        blob[4:] = table
+        for arr in (table, base, straight, blob):
             arr.setflags(write=False)
+        object.__setattr__(self, "kernel_blob", blob)
         object.__setattr__(self, "table", table)
         object.__setattr__(self, "base", base)
         object.__setattr__(self, "straight_array", straight)

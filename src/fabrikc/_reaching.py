@@ -283,25 +283,52 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     n = table.shape[0]
     m, cidx, gap_of, gmin, gmax = chain_layout(table)
     limited = method == METHOD_FABRIKC
-    bmax = np.empty(m)
-    cosb = np.empty(m)
-    sinb = np.empty(m)
-    Lmin = np.empty(m)
-    Lmax = np.empty(m)
+    # One workspace for every small array (allocations cost more than the arithmetic here).
+    ws = np.zeros(14 * m + 12 * (m + 1) + 9)
+    o = 0
+    bmax = ws[o : o + m]
+    o += m
+    cosb = ws[o : o + m]
+    o += m
+    sinb = ws[o : o + m]
+    o += m
+    Lmin = ws[o : o + m]
+    o += m
+    Lmax = ws[o : o + m]
+    o += m
+    th = ws[o : o + m]
+    o += m
+    de = ws[o : o + m]
+    o += m
+    L = ws[o : o + m]
+    o += m
+    l = ws[o : o + m]
+    o += m
+    best_L = ws[o : o + m]
+    o += m
+    keep_L = ws[o : o + m]
+    o += m
+    J = ws[o : o + 3 * m].reshape((m, 3))
+    o += 3 * m  # 14 m so far
+    S = ws[o : o + m + 1]
+    o += m + 1
+    best_S = ws[o : o + m + 1]
+    o += m + 1
+    keep_S = ws[o : o + m + 1]
+    o += m + 1
+    D = ws[o : o + 3 * (m + 1)].reshape((m + 1, 3))
+    o += 3 * (m + 1)
+    best_D = ws[o : o + 3 * (m + 1)].reshape((m + 1, 3))
+    o += 3 * (m + 1)
+    keep_D = ws[o : o + 3 * (m + 1)].reshape((m + 1, 3))
+    o += 3 * (m + 1)  # 12 (m + 1)
+    R = ws[o : o + 9].reshape((3, 3))
     for k in range(m):
         bmax[k] = table[cidx[k], 3]
         cosb[k] = math.cos(bmax[k])
         sinb[k] = math.sin(bmax[k])
         Lmin[k] = table[cidx[k], 1]
         Lmax[k] = table[cidx[k], 2]
-    th = np.zeros(m)
-    de = np.zeros(m)
-    L = np.zeros(m)
-    S = np.zeros(m + 1)
-    l = np.zeros(m)
-    J = np.zeros((m, 3))
-    D = np.zeros((m + 1, 3))
-    R = np.empty((3, 3))
     params_from_cfg(table, init_cfg, cidx, gap_of, gmin, gmax, th, de, L, S)
     if limited:
         for k in range(m):
@@ -318,12 +345,9 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
         _snapshot(trace, 0, base, J, D, l, L, S)
         n_trace = 1
     best_err = err
-    best_D = D.copy()
-    best_L = L.copy()
-    best_S = S.copy()
-    keep_D = D.copy()
-    keep_L = L.copy()
-    keep_S = S.copy()
+    best_D[:, :] = D
+    best_L[:] = L
+    best_S[:] = S
     it = 0
     restarts = 0
     polish_steps = 0

@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from ._errors import InputError, UnreachableTarget
 from ._baselines import METHOD_DLS, METHOD_JACOBIAN
-from ._driver import I_DIR_ERR, I_ITER, I_LIMITS_OK, I_NHIST, I_POS_ERR, I_RESTARTS, I_TIP, SWITCH_FRACTION, solve_one
+from ._driver import I_DIR_ERR, I_ITER, I_LIMITS_OK, I_POS_ERR, I_RESTARTS, I_TIP, SWITCH_FRACTION, solve_packed
 from ._kernels import METHOD_FABRIKC, METHOD_PAPER, forward_frames
 from ._model import Configuration, Robot
 
@@ -198,6 +198,15 @@ def _read_unit3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
     return x / norm, y / norm, z / norm
 
 
+def _raise_input_fault(code: int, inputs: np.ndarray) -> None:
+    """Turn the kernel's input-check code into the InputError it stands for."""
+    if code == -1:
+        raise InputError(f"target position must be finite, got {inputs[0:3].tolist()}")
+    if code == -2:
+        raise InputError(f"target direction must be finite, got {inputs[3:6].tolist()}")
+    raise InputError(f"target direction must be non-zero, got {inputs[3:6].tolist()}")
+
+
 def _check_options(tol: Any, max_iter: Any, method: Any) -> int:
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise InputError(f"tol must be a positive number, got {tol!r}")
@@ -261,14 +270,25 @@ def solve(
             non-converged result.
     """
     code = _check_options(tol, max_iter, method)
-    x, y, z = _read3(position, "target position")
     has_dir = direction is not None
-    dx, dy, dz = _read_unit3(direction, "target direction") if has_dir else (0.0, 0.0, 0.0)
+    inputs = np.empty(12)
+    # Shapes are checked here; finiteness and the direction's norm in the kernel (cheaper).
+    if type(position) is np.ndarray and position.shape == (3,) and position.dtype.kind in "fi":
+        inputs[0:3] = position
+    else:
+        inputs[0:3] = _read3(position, "target position")
+    if not has_dir:
+        inputs[3:6] = 0.0
+    elif type(direction) is np.ndarray and direction.shape == (3,) and direction.dtype.kind in "fi":
+        inputs[3:6] = direction
+    else:
+        inputs[3:6] = _read3(direction, "target direction")
+    inputs[6:] = (1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if history else 0.0)
     init = robot.straight_array if initial is None else _as_configuration(robot, initial).as_array()
-    inputs = np.array((x, y, z, dx, dy, dz, 1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION))
-    hist = np.empty(int(max_iter) + 1 if history else 0)
-    cfg, info = solve_one(robot.table, robot.base, inputs, init, hist)
-    result = SolveResult(robot, cfg, info, tol, method, hist[: int(info[I_NHIST])] if history else None)
+    cfg, info, hist = solve_packed(robot.kernel_blob, init, inputs)
+    if info[I_ITER] < 0:
+        _raise_input_fault(int(info[I_ITER]), inputs)
+    result = SolveResult(robot, cfg, info, tol, method, hist if history else None)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)
     return result
