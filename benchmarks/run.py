@@ -435,7 +435,7 @@ def write_markdown(res: dict, path: Path) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="fabrikc bench", description="Run the fabrikc benchmarks.")
     parser.add_argument("--quick", action="store_true", help="small sets (a smoke run, about a minute)")
-    parser.add_argument("--out", default=str(ROOT), help="folder for BENCHMARKS.md (results.json goes to benchmarks/ beside this file)")
+    parser.add_argument("--out", help="folder for BENCHMARKS.md and results.json (default: the checkout's root and benchmarks/)")
     args = parser.parse_args(argv)
     n, n_timed, n_scipy, n_batch = (500, 200, 20, 20000) if args.quick else (10000, 2000, 200, 200000)
     rng = np.random.default_rng(20261212)
@@ -448,10 +448,11 @@ def main(argv=None) -> int:
     results["scipy"] = bench_scipy(n_scipy, rng, say)
     results["batch"] = bench_batch(n_batch, say)
     results["cli"] = bench_cli(say)
-    out_dir = Path(args.out)
-    (Path(__file__).resolve().parent / "results.json").write_text(json.dumps(results, indent=1))
-    write_markdown(results, out_dir / "BENCHMARKS.md")
-    say(f"wrote {out_dir / 'BENCHMARKS.md'}")
+    md = Path(args.out) / "BENCHMARKS.md" if args.out else ROOT / "BENCHMARKS.md"
+    js = Path(args.out) / "results.json" if args.out else Path(__file__).resolve().parent / "results.json"
+    js.write_text(json.dumps(results, indent=1))
+    write_markdown(results, md)
+    say(f"wrote {md} and {js}")
     return 0
 
 

@@ -133,3 +133,15 @@ def test_parser_lists_the_commands():
     parser = build_parser()
     args = parser.parse_args(["solve", CASE1, "--target", "1", "2", "3"])
     assert args.command == "solve" and args.target == [1.0, 2.0, 3.0] and args.direction is None
+
+
+def test_bench_quick_writes_markdown_and_json(tmp_path, capsys):
+    code = main(["bench", "--quick", "--out", str(tmp_path)])
+    capsys.readouterr()
+    assert code == 0
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["quick"] is True
+    assert set(results) >= {"machine", "fig5", "table4", "random", "crvis", "scipy", "batch", "cli"}
+    assert results["random"]["case1/pose"]["methods"]["fabrikc"]["success"] >= 0.99
+    text = (tmp_path / "BENCHMARKS.md").read_text()
+    assert "Table IV" in text and "solves/s" in text and results["machine"]["numba"] in text
