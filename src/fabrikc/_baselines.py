@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from ._kernels import cfg_from_params, chain_layout, params_from_cfg
-from ._polish import _project, _tip_x
+from ._polish import _damped_step, _project, _tip_x, pack, unpack, variables
 
 METHOD_JACOBIAN = 2
 METHOD_DLS = 3
@@ -56,66 +56,6 @@ def _residual(x, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e):
 
 
 @njit(cache=True)
-def _damped_step(jac, e, rows, nx, lam_rel, dx, work):
-    """dx = -Jᵀ (J Jᵀ + λ I)⁻¹ e (rows ≤ nx) or -(JᵀJ + λ I)⁻¹ Jᵀ e; λ = lam_rel·trace/k."""
-    dual = rows <= nx
-    k = rows if dual else nx
-    tr = 0.0
-    for a in range(k):
-        for b in range(k):
-            acc = 0.0
-            if dual:
-                for j in range(nx):
-                    acc += jac[a, j] * jac[b, j]
-            else:
-                for i in range(rows):
-                    acc += jac[i, a] * jac[i, b]
-            work[a, b] = acc
-        if dual:
-            work[a, k] = e[a]
-        else:
-            acc = 0.0
-            for i in range(rows):
-                acc += jac[i, a] * e[i]
-            work[a, k] = acc
-        tr += work[a, a]
-    lam = lam_rel * tr / k + 1e-300
-    for a in range(k):
-        work[a, a] += lam
-    for c in range(k):
-        piv = c
-        for a in range(c + 1, k):
-            if abs(work[a, c]) > abs(work[piv, c]):
-                piv = a
-        if not (abs(work[piv, c]) > 0.0):
-            return False
-        if piv != c:
-            for b in range(k + 1):
-                tmp = work[c, b]
-                work[c, b] = work[piv, b]
-                work[piv, b] = tmp
-        for a in range(c + 1, k):
-            f = work[a, c] / work[c, c]
-            for b in range(c, k + 1):
-                work[a, b] -= f * work[c, b]
-    for a in range(k - 1, -1, -1):
-        acc = work[a, k]
-        for b in range(a + 1, k):
-            acc -= work[a, b] * work[b, k]
-        work[a, k] = acc / work[a, a]
-    if dual:
-        for j in range(nx):
-            acc = 0.0
-            for a in range(k):
-                acc += jac[a, j] * work[a, k]
-            dx[j] = -acc
-    else:
-        for j in range(nx):
-            dx[j] = -work[j, k]
-    return True
-
-
-@njit(cache=True)
 def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist):
     """Solve one target with ``jacobian`` or ``dls``; same outputs as ``solve_kernel``."""
     n = table.shape[0]
@@ -132,31 +72,9 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
     L = np.zeros(m)
     S = np.zeros(m + 1)
     params_from_cfg(table, init_cfg, cidx, gap_of, gmin, gmax, th, de, L, S)
-    ext_pos = np.full(m, -1, dtype=np.int64)
-    var_pos = np.full(m + 1, -1, dtype=np.int64)
-    nx = 2 * m
-    for k in range(m):
-        if Lmax[k] > Lmin[k]:
-            ext_pos[k] = nx
-            nx += 1
-    for g in range(m + 1):
-        if gmax[g] > gmin[g]:
-            var_pos[g] = nx
-            nx += 1
-    scale = gmax[m]
-    for k in range(m):
-        scale += Lmax[k] + gmax[k]
-    scale = max(scale, 1e-300)
+    ext_pos, var_pos, nx, scale = variables(m, Lmin, Lmax, gmin, gmax)
     x = np.empty(nx)
-    for k in range(m):
-        x[2 * k] = th[k] * math.cos(de[k])
-        x[2 * k + 1] = th[k] * math.sin(de[k])
-    for k in range(m):
-        if ext_pos[k] >= 0:
-            x[ext_pos[k]] = L[k] / scale
-    for g in range(m + 1):
-        if var_pos[g] >= 0:
-            x[var_pos[g]] = S[g] / scale
+    pack(x, m, ext_pos, var_pos, th, de, L, S, scale)
     _project(x, m, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
     rows = 6 if has_dir else 3
     R = np.empty((3, 3))
@@ -242,16 +160,7 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
         if n_hist < nh:
             hist[n_hist] = pos
             n_hist += 1
-    for k in range(m):
-        t = math.sqrt(x[2 * k] ** 2 + x[2 * k + 1] ** 2)
-        th[k] = t
-        if t > 0.0:
-            de[k] = math.atan2(x[2 * k + 1], x[2 * k])
-        if ext_pos[k] >= 0:
-            L[k] = x[ext_pos[k]] * scale
-    for g in range(m + 1):
-        if var_pos[g] >= 0:
-            S[g] = x[var_pos[g]] * scale
+    unpack(x, m, ext_pos, var_pos, th, de, L, S, scale)
     cfg = np.empty((n, 3))
     cfg_from_params(table, cidx, gap_of, gmin, gmax, th, de, L, S, cfg)
     info = np.empty(5)

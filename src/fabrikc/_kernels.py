@@ -299,6 +299,36 @@ def cfg_from_params(table, cidx, gap_of, gmin, gmax, th, de, L, S, cfg):
         cfg[i, 2] = L[k]
 
 
+@njit(cache=True, inline="always")
+def bend_frame(R, ct, st, cd, sd):
+    """R <- R · (eq. 2's rotation for cos θ, sin θ, cos δ, sin δ), in place (R: 3x3 axes as columns)."""
+    v = 1.0 - ct
+    l00 = ct + sd * sd * v
+    l01 = sd * cd * v
+    l02 = cd * st
+    l11 = ct + cd * cd * v
+    l12 = -sd * st
+    l20 = -cd * st
+    l21 = sd * st
+    for r in range(3):
+        r0 = R[r, 0]
+        r1 = R[r, 1]
+        r2 = R[r, 2]
+        R[r, 0] = r0 * l00 + r1 * l01 + r2 * l20
+        R[r, 1] = r0 * l01 + r1 * l11 + r2 * l21
+        R[r, 2] = r0 * l02 + r1 * l12 + r2 * ct
+
+
+@njit(cache=True, inline="always")
+def to_local(R, zx, zy, zz):
+    """Rᵀ z: a world direction in the frame R."""
+    return (
+        R[0, 0] * zx + R[1, 0] * zy + R[2, 0] * zz,
+        R[0, 1] * zx + R[1, 1] * zy + R[2, 1] * zz,
+        R[0, 2] * zx + R[1, 2] * zy + R[2, 2] * zz,
+    )
+
+
 @njit(cache=True)
 def chain_from_params(base, th, de, L, S, l, J, D, derive_last, zx, zy, zz, R):
     """Place the joint chain for the parameters; return the tip position (x, y, z).
@@ -320,9 +350,7 @@ def chain_from_params(base, th, de, L, S, l, J, D, derive_last, zx, zy, zz, R):
     pz = base[2, 3] + S[0] * D[0, 2]
     for k in range(m):
         if derive_last and k == m - 1:
-            wx = R[0, 0] * zx + R[1, 0] * zy + R[2, 0] * zz
-            wy = R[0, 1] * zx + R[1, 1] * zy + R[2, 1] * zz
-            wz = R[0, 2] * zx + R[1, 2] * zy + R[2, 2] * zz
+            wx, wy, wz = to_local(R, zx, zy, zz)
             sxy = math.sqrt(wx * wx + wy * wy)
             th[k] = math.atan2(sxy, wz)
             if sxy > 1e-15:
@@ -333,28 +361,7 @@ def chain_from_params(base, th, de, L, S, l, J, D, derive_last, zx, zy, zz, R):
         J[k, 0] = px + lk * D[k, 0]
         J[k, 1] = py + lk * D[k, 1]
         J[k, 2] = pz + lk * D[k, 2]
-        s = math.sin(t)
-        c = math.cos(t)
-        v = 1.0 - c
-        sd = math.sin(de[k])
-        cd = math.cos(de[k])
-        # local rotation (eq. 2) and R <- R @ local, row by row
-        l00 = c + sd * sd * v
-        l01 = sd * cd * v
-        l02 = cd * s
-        l10 = l01
-        l11 = c + cd * cd * v
-        l12 = -sd * s
-        l20 = -cd * s
-        l21 = sd * s
-        l22 = c
-        for r in range(3):
-            r0 = R[r, 0]
-            r1 = R[r, 1]
-            r2 = R[r, 2]
-            R[r, 0] = r0 * l00 + r1 * l10 + r2 * l20
-            R[r, 1] = r0 * l01 + r1 * l11 + r2 * l21
-            R[r, 2] = r0 * l02 + r1 * l12 + r2 * l22
+        bend_frame(R, math.cos(t), math.sin(t), math.cos(de[k]), math.sin(de[k]))  # eq. (2)
         D[k + 1, 0] = R[0, 2]
         D[k + 1, 1] = R[1, 2]
         D[k + 1, 2] = R[2, 2]
@@ -376,33 +383,10 @@ def angles_from_chain(base, D, th, de, R):
         for c in range(3):
             R[r, c] = base[r, c]
     for k in range(m):
-        zx = D[k + 1, 0]
-        zy = D[k + 1, 1]
-        zz = D[k + 1, 2]
-        wx = R[0, 0] * zx + R[1, 0] * zy + R[2, 0] * zz
-        wy = R[0, 1] * zx + R[1, 1] * zy + R[2, 1] * zz
-        wz = R[0, 2] * zx + R[1, 2] * zy + R[2, 2] * zz
+        wx, wy, wz = to_local(R, D[k + 1, 0], D[k + 1, 1], D[k + 1, 2])
         sxy = math.sqrt(wx * wx + wy * wy)
         t = math.atan2(sxy, wz)
         th[k] = t
         if sxy > 1e-15:
             de[k] = math.atan2(-wy, wx)
-        s = math.sin(t)
-        c = math.cos(t)
-        v = 1.0 - c
-        sd = math.sin(de[k])
-        cd = math.cos(de[k])
-        l00 = c + sd * sd * v
-        l01 = sd * cd * v
-        l02 = cd * s
-        l11 = c + cd * cd * v
-        l12 = -sd * s
-        l20 = -cd * s
-        l21 = sd * s
-        for r in range(3):
-            r0 = R[r, 0]
-            r1 = R[r, 1]
-            r2 = R[r, 2]
-            R[r, 0] = r0 * l00 + r1 * l01 + r2 * l20
-            R[r, 1] = r0 * l01 + r1 * l11 + r2 * l21
-            R[r, 2] = r0 * l02 + r1 * l12 + r2 * c
+        bend_frame(R, math.cos(t), math.sin(t), math.cos(de[k]), math.sin(de[k]))

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kernels import _clip, chain_from_params, link_factor
+from ._kernels import _clip, bend_frame, chain_from_params, link_factor, to_local
 
 _LINK_CAP = math.radians(179.0)
 _LINK_AT_CAP = 0.5 * math.tan(0.5 * _LINK_CAP) / (0.5 * _LINK_CAP)
@@ -58,9 +58,7 @@ def _tip_x(x, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R):
             st = math.sin(t)
             ct = math.cos(t)
         else:  # derived from ẑ*: w = Rᵀ ẑ* is the end direction in the segment's base frame
-            wx = R[0, 0] * zx + R[1, 0] * zy + R[2, 0] * zz
-            wy = R[0, 1] * zx + R[1, 1] * zy + R[2, 1] * zz
-            wz = R[0, 2] * zx + R[1, 2] * zy + R[2, 2] * zz
+            wx, wy, wz = to_local(R, zx, zy, zz)
             st = math.sqrt(wx * wx + wy * wy)
             ct = wz
             t = math.atan2(st, ct)
@@ -81,21 +79,7 @@ def _tip_x(x, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R):
         px += lk * R[0, 2]
         py += lk * R[1, 2]
         pz += lk * R[2, 2]
-        v = 1.0 - ct
-        l00 = ct + sd * sd * v
-        l01 = sd * cd * v
-        l02 = cd * st
-        l11 = ct + cd * cd * v
-        l12 = -sd * st
-        l20 = -cd * st
-        l21 = sd * st
-        for r in range(3):
-            r0 = R[r, 0]
-            r1 = R[r, 1]
-            r2 = R[r, 2]
-            R[r, 0] = r0 * l00 + r1 * l01 + r2 * l20
-            R[r, 1] = r0 * l01 + r1 * l11 + r2 * l21
-            R[r, 2] = r0 * l02 + r1 * l12 + r2 * ct
+        bend_frame(R, ct, st, cd, sd)
         sk = x[var_pos[k + 1]] * scale if var_pos[k + 1] >= 0 else S[k + 1]
         step = lk + sk
         px += step * R[0, 2]
@@ -123,22 +107,31 @@ def _project(x, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale):
             x[var_pos[g]] = _clip(x[var_pos[g]], gmin[g] / scale, gmax[g] / scale)
 
 
-@njit(cache=True)
-def _lm_step(jac, r, k, mu, x, xt, nx, work):
-    """xt = x - Jᵀ (J Jᵀ + λ I)⁻¹ r over the first k rows (k ≤ 4): the min-norm damped step.
-
-    λ = mu · trace(J Jᵀ)/k; Gaussian elimination with partial pivoting.
-    """
+@njit(cache=True, inline="always")
+def _damped_step(jac, e, rows, nx, lam_rel, dx, work):
+    """dx = -Jᵀ (J Jᵀ + λ I)⁻¹ e (rows ≤ nx) or -(JᵀJ + λ I)⁻¹ Jᵀ e; λ = lam_rel·trace/k."""
+    dual = rows <= nx
+    k = rows if dual else nx
     tr = 0.0
     for a in range(k):
         for b in range(k):
             acc = 0.0
-            for j in range(nx):
-                acc += jac[a, j] * jac[b, j]
+            if dual:
+                for j in range(nx):
+                    acc += jac[a, j] * jac[b, j]
+            else:
+                for i in range(rows):
+                    acc += jac[i, a] * jac[i, b]
             work[a, b] = acc
-        work[a, k] = r[a]
+        if dual:
+            work[a, k] = e[a]
+        else:
+            acc = 0.0
+            for i in range(rows):
+                acc += jac[i, a] * e[i]
+            work[a, k] = acc
         tr += work[a, a]
-    lam = mu * tr / k + 1e-300
+    lam = lam_rel * tr / k + 1e-300
     for a in range(k):
         work[a, a] += lam
     for c in range(k):
@@ -162,12 +155,81 @@ def _lm_step(jac, r, k, mu, x, xt, nx, work):
         for b in range(a + 1, k):
             acc -= work[a, b] * work[b, k]
         work[a, k] = acc / work[a, a]
-    for j in range(nx):
-        acc = 0.0
-        for a in range(k):
-            acc += jac[a, j] * work[a, k]
-        xt[j] = x[j] - acc
+    if dual:
+        for j in range(nx):
+            acc = 0.0
+            for a in range(k):
+                acc += jac[a, j] * work[a, k]
+            dx[j] = -acc
+    else:
+        for j in range(nx):
+            dx[j] = -work[j, k]
     return True
+
+
+@njit(cache=True, inline="always")
+def _step(jac, r, rows, nx, mu, x, xt, dx, work):
+    """xt = x + the damped least-squares step for the first ``rows`` residuals."""
+    if not _damped_step(jac, r, rows, nx, mu, dx, work):
+        return False
+    for j in range(nx):
+        xt[j] = x[j] + dx[j]
+    return True
+
+
+@njit(cache=True, inline="always")
+def variables(nb, Lmin, Lmax, gmin, gmax):
+    """Layout of the variables: (ext_pos, var_pos, nx, scale).
+
+    2·nb bending components first, then one per extensible length (ext_pos[k],
+    -1 if fixed) and per variable gap (var_pos[g]); scale is the robot's reach.
+    """
+    m = Lmin.shape[0]
+    ext_pos = np.full(m, -1, dtype=np.int64)
+    var_pos = np.full(m + 1, -1, dtype=np.int64)
+    nx = 2 * nb
+    for k in range(m):
+        if Lmax[k] > Lmin[k]:
+            ext_pos[k] = nx
+            nx += 1
+    for g in range(m + 1):
+        if gmax[g] > gmin[g]:
+            var_pos[g] = nx
+            nx += 1
+    scale = gmax[m]
+    for k in range(m):
+        scale += Lmax[k] + gmax[k]
+    return ext_pos, var_pos, nx, max(scale, 1e-300)
+
+
+@njit(cache=True, inline="always")
+def pack(x, nb, ext_pos, var_pos, th, de, L, S, scale):
+    """(θ, δ, L, S) -> variables x."""
+    for k in range(nb):
+        x[2 * k] = th[k] * math.cos(de[k])
+        x[2 * k + 1] = th[k] * math.sin(de[k])
+    for k in range(L.shape[0]):
+        if ext_pos[k] >= 0:
+            x[ext_pos[k]] = L[k] / scale
+    for g in range(S.shape[0]):
+        if var_pos[g] >= 0:
+            x[var_pos[g]] = S[g] / scale
+
+
+@njit(cache=True, inline="always")
+def unpack(x, nb, ext_pos, var_pos, th, de, L, S, scale):
+    """Variables x -> (θ, δ, L, S); δ is kept where θ = 0."""
+    for k in range(nb):
+        t = math.sqrt(x[2 * k] ** 2 + x[2 * k + 1] ** 2)
+        th[k] = t
+        if t > 0.0:
+            de[k] = math.atan2(x[2 * k + 1], x[2 * k])
+    for k in range(L.shape[0]):
+        if ext_pos[k] >= 0:
+            L[k] = x[ext_pos[k]] * scale
+    for g in range(S.shape[0]):
+        if var_pos[g] >= 0:
+            S[g] = x[var_pos[g]] * scale
 
 
 @njit(cache=True)
@@ -186,31 +248,9 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
     """
     m = th.shape[0]
     nb = m - 1 if has_dir else m
-    ext_pos = np.full(m, -1, dtype=np.int64)
-    var_pos = np.full(m + 1, -1, dtype=np.int64)
-    nx = 2 * nb
-    for k in range(m):
-        if Lmax[k] > Lmin[k]:
-            ext_pos[k] = nx
-            nx += 1
-    for g in range(m + 1):
-        if gmax[g] > gmin[g]:
-            var_pos[g] = nx
-            nx += 1
-    scale = gmax[m]
-    for k in range(m):
-        scale += Lmax[k] + gmax[k]
-    scale = max(scale, 1e-300)
+    ext_pos, var_pos, nx, scale = variables(nb, Lmin, Lmax, gmin, gmax)
     x = np.empty(nx)
-    for k in range(nb):
-        x[2 * k] = th[k] * math.cos(de[k])
-        x[2 * k + 1] = th[k] * math.sin(de[k])
-    for k in range(m):
-        if ext_pos[k] >= 0:
-            x[ext_pos[k]] = L[k] / scale
-    for g in range(m + 1):
-        if var_pos[g] >= 0:
-            x[var_pos[g]] = S[g] / scale
+    pack(x, nb, ext_pos, var_pos, th, de, L, S, scale)
     _project(x, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
     zx = tz[0]
     zy = tz[1]
@@ -219,8 +259,10 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
     r2 = np.empty(4)
     jac = np.empty((4, nx))  # rows: tip x, y, z and (direction targets) θ_last
     use = np.empty((4, nx))  # the Jacobian the step is computed with (active set applied)
-    work = np.empty((4, 5))
+    kw = max(4, nx)
+    work = np.empty((kw, kw + 1))
     xt = np.empty(nx)
+    dx = np.empty(nx)
     px, py, pz, t_last = _tip_x(x, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
     r[0] = px - tp[0]
     r[1] = py - tp[1]
@@ -249,7 +291,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                     jac[3, j] = (qt - t_last) / _FD_STEP
                 fresh = True
             use[:, :] = jac
-            if not _lm_step(use, r, 3, mu, x, xt, nx, work):
+            if not _step(use, r, 3, nx, mu, x, xt, dx, work):
                 break
             # Active set: a variable on its limit that the step pushes outwards.
             active = False
@@ -284,7 +326,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                         active = True
                         for i in range(4):
                             use[i, j] = 0.0
-            if active and not _lm_step(use, r, 3, mu, x, xt, nx, work):
+            if active and not _step(use, r, 3, nx, mu, x, xt, dx, work):
                 break
             if has_dir:
                 # The last bend is fixed by ẑ*: if the step would bend it past its limit
@@ -300,7 +342,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                     r2[1] = r[1]
                     r2[2] = r[2]
                     r2[3] = scale * (t_last - (bmax[m - 1] - _LAST_MARGIN))
-                    if not _lm_step(use, r2, 4, mu, x, xt, nx, work):
+                    if not _step(use, r2, 4, nx, mu, x, xt, dx, work):
                         break
             _project(xt, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
             qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
@@ -353,18 +395,6 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                 if mu > 1e6:
                     break
     # Back to (θ, δ, L, S) and the joint chain of the best point.
-    for k in range(nb):
-        bx = x[2 * k]
-        by = x[2 * k + 1]
-        t = math.sqrt(bx * bx + by * by)
-        th[k] = t
-        if t > 0.0:
-            de[k] = math.atan2(by, bx)
-    for k in range(m):
-        if ext_pos[k] >= 0:
-            L[k] = x[ext_pos[k]] * scale
-    for g in range(m + 1):
-        if var_pos[g] >= 0:
-            S[g] = x[var_pos[g]] * scale
+    unpack(x, nb, ext_pos, var_pos, th, de, L, S, scale)
     chain_from_params(base, th, de, L, S, l, J, D, has_dir, zx, zy, zz, R)
     return err, steps
