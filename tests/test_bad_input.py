@@ -168,3 +168,17 @@ def test_api_validation_messages(case1):
         fabrikc.solve(case1, [0, 0, 100], initial=np.zeros((2, 3)))
     with pytest.raises(RobotError, match=r"^segments: robot has no segments$"):
         fabrikc.Robot(())
+
+
+def test_bad_arrays_are_reported_by_the_kernel_check(case1):
+    # ndarray targets take the fast path: the compiled check reports the same messages
+    with pytest.raises(InputError, match=r"^target direction must be finite, got \[nan, 0.0, 1.0\]$"):
+        fabrikc.solve(case1, np.array([10.0, 0, 100]), np.array([np.nan, 0, 1]))
+    with pytest.raises(InputError, match=r"^target direction must be non-zero, got \[0.0, 0.0, 0.0\]$"):
+        fabrikc.solve(case1, np.array([10.0, 0, 100]), np.zeros(3))
+    with pytest.raises(InputError, match=r"^target position must be finite, got \[10.0, inf, 100.0\]$"):
+        fabrikc.solve(case1, np.array([10.0, np.inf, 100]))
+    with pytest.raises(InputError, match=r"^target position must be finite, got \[10.0, inf, 100.0\]$"):
+        fabrikc.trace(case1, np.array([10.0, np.inf, 100]))
+    with pytest.raises(InputError, match=r"^target position must be 3 numbers, got 4$"):
+        fabrikc.solve(case1, np.zeros(4))

@@ -1,4 +1,4 @@
-"""Compiled entry points: one target (``solve_one``) and many in parallel (``solve_many``).
+"""Compiled entry points: one target (``solve_packed``, ``trace_one``) and many in parallel (``solve_many``).
 
 Both verify the returned configuration by independent forward kinematics
 (``forward_frames``, eqs. 1–2, not the solver's joint chain) before reporting.
@@ -107,15 +107,27 @@ def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info, trac
 
 
 @njit(cache=True)
-def solve_one(table, base, inputs, init_cfg, hist):
-    """Solve one target; inputs = [position (3), unit direction (3), params (N_PARAMS)].
+def checked_target(inputs, target):
+    """Copy inputs[:6] to target, the direction normalized; return 0 or a fault code.
 
-    Returns (cfg (n, 3), info (N_INFO,)). One packed input array keeps the call cheap.
+    The input checks live here, not in Python, so the call stays cheap:
+    -1 position not finite, -2 direction not finite, -3 direction zero.
     """
-    cfg = np.empty((table.shape[0], 3))
-    info = np.empty(N_INFO)
-    _solve_into(table, base, inputs[:6], init_cfg, inputs[6:], hist, cfg, info, np.empty((0, 1)))
-    return cfg, info
+    for i in range(6):
+        target[i] = inputs[i]
+    for i in range(3):
+        if not math.isfinite(target[i]):
+            return -1
+    if inputs[6 + P_HAS_DIR] != 0.0:
+        for i in range(3, 6):
+            if not math.isfinite(target[i]):
+                return -2
+        norm = math.sqrt(target[3] ** 2 + target[4] ** 2 + target[5] ** 2)
+        if not norm > 1e-12:
+            return -3
+        for i in range(3, 6):
+            target[i] /= norm
+    return 0
 
 
 @njit(cache=True)
@@ -137,26 +149,11 @@ def solve_packed(blob, init_cfg, inputs):
             table[i, c] = blob[4 + i, c]
     cfg = np.zeros((n, 3))
     info = np.zeros(N_INFO)
-    # Input checks here, not in Python: the call stays cheap. A negative info[I_ITER]
-    # reports the fault: -1 position not finite, -2 direction not finite, -3 direction zero.
     target = np.empty(6)
-    for i in range(6):
-        target[i] = inputs[i]
-    for i in range(3):
-        if not math.isfinite(target[i]):
-            info[I_ITER] = -1.0
-            return cfg, info, np.empty(0)
-    if inputs[6 + P_HAS_DIR] != 0.0:
-        for i in range(3, 6):
-            if not math.isfinite(target[i]):
-                info[I_ITER] = -2.0
-                return cfg, info, np.empty(0)
-        norm = math.sqrt(target[3] ** 2 + target[4] ** 2 + target[5] ** 2)
-        if not norm > 1e-12:
-            info[I_ITER] = -3.0
-            return cfg, info, np.empty(0)
-        for i in range(3, 6):
-            target[i] /= norm
+    fault = checked_target(inputs, target)
+    if fault != 0:
+        info[I_ITER] = fault
+        return cfg, info, np.empty(0)
     hist = np.empty(int(inputs[6 + P_MAX_ITER]) + 1 if inputs[6 + N_PARAMS] != 0.0 else 0)
     _solve_into(table, base, target, init_cfg, inputs[6 : 6 + N_PARAMS], hist, cfg, info, np.empty((0, 1)))
     return cfg, info, hist[: int(info[I_NHIST])]
@@ -164,10 +161,15 @@ def solve_packed(blob, init_cfg, inputs):
 
 @njit(cache=True)
 def trace_one(table, base, inputs, init_cfg, hist, trace):
-    """As ``solve_one``, also recording the joint chain after every phase into ``trace``."""
-    cfg = np.empty((table.shape[0], 3))
-    info = np.empty(N_INFO)
-    _solve_into(table, base, inputs[:6], init_cfg, inputs[6:], hist, cfg, info, trace)
+    """As ``solve_packed`` (inputs likewise), also recording the joint chain after every phase into ``trace``."""
+    cfg = np.zeros((table.shape[0], 3))
+    info = np.zeros(N_INFO)
+    target = np.empty(6)
+    fault = checked_target(inputs, target)
+    if fault != 0:
+        info[I_ITER] = fault
+        return cfg, info
+    _solve_into(table, base, target, init_cfg, inputs[6 : 6 + N_PARAMS], hist, cfg, info, trace)
     return cfg, info
 
 

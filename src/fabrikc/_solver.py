@@ -190,12 +190,27 @@ def _read3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
     return x, y, z
 
 
-def _read_unit3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
-    x, y, z = _read3(value, what)
-    norm = math.sqrt(x * x + y * y + z * z)
-    if not norm > 1e-12:
-        raise InputError(f"{what} must be non-zero, got {[x, y, z]}")
-    return x / norm, y / norm, z / norm
+def _pack_inputs(
+    position: npt.ArrayLike, direction: npt.ArrayLike | None, tol: float, max_iter: int, code: int, history: bool
+) -> np.ndarray:
+    """The kernel's input array: [position, direction, has_dir, tol, max_iter, method, switch, history].
+
+    Shapes are checked here; finiteness and the direction's norm in the kernel
+    (cheaper), which reports them for :func:`_raise_input_fault`.
+    """
+    inputs = np.empty(12)
+    if type(position) is np.ndarray and position.shape == (3,) and position.dtype.kind in "fi":
+        inputs[0:3] = position
+    else:
+        inputs[0:3] = _read3(position, "target position")
+    if direction is None:
+        inputs[3:6] = 0.0
+    elif type(direction) is np.ndarray and direction.shape == (3,) and direction.dtype.kind in "fi":
+        inputs[3:6] = direction
+    else:
+        inputs[3:6] = _read3(direction, "target direction")
+    inputs[6:] = (0.0 if direction is None else 1.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if history else 0.0)
+    return inputs
 
 
 def _raise_input_fault(code: int, inputs: np.ndarray) -> None:
@@ -270,20 +285,7 @@ def solve(
             non-converged result.
     """
     code = _check_options(tol, max_iter, method)
-    has_dir = direction is not None
-    inputs = np.empty(12)
-    # Shapes are checked here; finiteness and the direction's norm in the kernel (cheaper).
-    if type(position) is np.ndarray and position.shape == (3,) and position.dtype.kind in "fi":
-        inputs[0:3] = position
-    else:
-        inputs[0:3] = _read3(position, "target position")
-    if not has_dir:
-        inputs[3:6] = 0.0
-    elif type(direction) is np.ndarray and direction.shape == (3,) and direction.dtype.kind in "fi":
-        inputs[3:6] = direction
-    else:
-        inputs[3:6] = _read3(direction, "target direction")
-    inputs[6:] = (1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if history else 0.0)
+    inputs = _pack_inputs(position, direction, tol, max_iter, code, history)
     init = robot.straight_array if initial is None else _as_configuration(robot, initial).as_array()
     cfg, info, hist = solve_packed(robot.kernel_blob, init, inputs)
     if info[I_ITER] < 0:

@@ -8,10 +8,10 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from ._driver import SWITCH_FRACTION, trace_one
+from ._driver import I_ITER, I_NHIST, trace_one
 from ._kernels import angles_from_chain, cfg_from_params, chain_layout
 from ._model import Configuration, Robot
-from ._solver import DEFAULT_TOL, Method, SolveResult, _as_configuration, _check_options, _read3, _read_unit3
+from ._solver import DEFAULT_TOL, Method, SolveResult, _as_configuration, _check_options, _pack_inputs, _raise_input_fault
 
 __all__ = ["ChainSnapshot", "Trace", "trace"]
 
@@ -129,17 +129,15 @@ def trace(
         from ._errors import InputError
 
         raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
-    x, y, z = _read3(position, "target position")
-    has_dir = direction is not None
-    dx, dy, dz = _read_unit3(direction, "target direction") if has_dir else (0.0, 0.0, 0.0)
+    inputs = _pack_inputs(position, direction, tol, max_iter, code, True)
     init = robot.straight_array if initial is None else _as_configuration(robot, initial).as_array()
-    inputs = np.array((x, y, z, dx, dy, dz, 1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION))
     m = int(np.sum(robot.table[:, 0] == 0))
     width = 9 * m + 4
     rows = np.zeros((2 * max_iter + 1, width))
     hist = np.empty(max_iter + 1)
     cfg, info = trace_one(robot.table, robot.base, inputs, init, hist, rows)
-    from ._driver import I_NHIST
+    if info[I_ITER] < 0:
+        _raise_input_fault(int(info[I_ITER]), inputs)
 
     n_hist = int(info[I_NHIST])
     result = SolveResult(robot, cfg, info, tol, method, hist[:n_hist])
@@ -159,5 +157,5 @@ def trace(
         gaps = row[o : o + m + 1]
         phase: Phase = "start" if r == 0 else ("forward" if r % 2 == 1 else "backward")
         snapshots.append(ChainSnapshot(phase, (r + 1) // 2, joints, directions, links, lengths, gaps))
-    target_dir = np.array((dx, dy, dz)) if has_dir else None
-    return Trace(robot, result, tuple(snapshots), np.array((x, y, z)), target_dir)
+    target_dir = inputs[3:6] / np.linalg.norm(inputs[3:6]) if direction is not None else None
+    return Trace(robot, result, tuple(snapshots), inputs[0:3].copy(), target_dir)
