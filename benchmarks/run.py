@@ -374,7 +374,10 @@ def write_markdown(res: dict, path: Path) -> None:
     L.append("|---|---|---|---|---|---|---|")
     for key, e in res["random"].items():
         f, p = e["methods"]["fabrikc"], e["methods"]["paper"]
-        batch = fmt(f.get("batch_us_per_solve"), 2) if "batch_us_per_solve" in f else "– (one robot per target)"
+        if "batch_us_per_solve" in f:
+            batch = fmt(f["batch_us_per_solve"], 2)
+        else:
+            batch = f"– (one robot per target; per call: median {fmt(f['per_call_us']['median'])}, p99 {fmt(f['per_call_us']['p99'])})"
         L.append(f"| {key} | {e['targets']} | {f['success']:.4f} | {p['success']:.4f} | {f['iterations']['mean']:.1f} / {f['iterations']['p99']:.0f} | "
                  f"{p['iterations']['mean']:.1f} / {p['iterations']['p99']:.0f} | {batch} |")
     L.append("\n### One call at a time, every method on the same targets\n")
