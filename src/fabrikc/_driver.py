@@ -131,12 +131,14 @@ def checked_target(inputs, target):
 
 
 @njit(cache=True)
-def solve_packed(blob, init_cfg, inputs):
-    """The per-call entry: three arguments, since each one costs time in the call from Python.
+def solve_packed(blob, init_cfg, inputs, out):
+    """The per-call entry: few arguments and nothing returned but a status, since
+    passing and above all returning arrays is what a call from Python costs.
 
     blob: (n+4, 5) = the 4x4 base frame (rows 0–3, columns 0–3) over the robot table;
-    inputs: [position (3), unit direction (3), params (N_PARAMS), want_history].
-    Returns (cfg (n, 3), info (N_INFO,), history).
+    inputs: [position (3), direction (3), params (N_PARAMS), want_history];
+    out: (N_INFO + 3n [+ max_iter + 1]) receives [info | cfg (n, 3) row-major | history].
+    Returns 0, or a fault code of ``checked_target``.
     """
     n = blob.shape[0] - 4
     base = np.empty((4, 4))
@@ -147,16 +149,17 @@ def solve_packed(blob, init_cfg, inputs):
     for i in range(n):
         for c in range(5):
             table[i, c] = blob[4 + i, c]
-    cfg = np.zeros((n, 3))
-    info = np.zeros(N_INFO)
+    info = out[:N_INFO]
+    cfg = out[N_INFO : N_INFO + 3 * n].reshape((n, 3))
+    hist = out[N_INFO + 3 * n :]
+    info[:] = 0.0
     target = np.empty(6)
     fault = checked_target(inputs, target)
     if fault != 0:
         info[I_ITER] = fault
-        return cfg, info, np.empty(0)
-    hist = np.empty(int(inputs[6 + P_MAX_ITER]) + 1 if inputs[6 + N_PARAMS] != 0.0 else 0)
+        return fault
     _solve_into(table, base, target, init_cfg, inputs[6 : 6 + N_PARAMS], hist, cfg, info, np.empty((0, 1)))
-    return cfg, info, hist[: int(info[I_NHIST])]
+    return 0
 
 
 @njit(cache=True)

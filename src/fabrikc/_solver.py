@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from ._errors import InputError, UnreachableTarget
 from ._baselines import METHOD_DLS, METHOD_JACOBIAN
-from ._driver import I_DIR_ERR, I_ITER, I_LIMITS_OK, I_POS_ERR, I_RESTARTS, I_TIP, SWITCH_FRACTION, solve_packed
+from ._driver import I_DIR_ERR, I_ITER, I_LIMITS_OK, I_NHIST, I_POS_ERR, I_RESTARTS, I_TIP, N_INFO, SWITCH_FRACTION, solve_packed
 from ._kernels import METHOD_FABRIKC, METHOD_PAPER, forward_frames
 from ._model import Configuration, Robot
 
@@ -92,56 +92,54 @@ class SolveResult:
             iteration, when requested (``history=True``), else ``None``.
     """
 
-    __slots__ = ("_robot", "_cfg", "_info", "_tol", "_method", "_history")
+    __slots__ = ("_robot", "_out", "_tol", "_method", "_has_history")
 
-    def __init__(
-        self, robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, method: str, history: np.ndarray | None
-    ) -> None:
-        cfg.setflags(write=False)
-        info.setflags(write=False)
+    def __init__(self, robot: Robot, out: np.ndarray, tol: float, method: str, has_history: bool) -> None:
+        # out = [info (N_INFO) | configuration (n, 3) row-major | history], as the kernel wrote it
+        out.setflags(write=False)
         self._robot = robot
-        self._cfg = cfg
-        self._info = info
+        self._out = out
         self._tol = tol
         self._method = method
-        self._history = history
+        self._has_history = has_history
 
     @property
     def converged(self) -> bool:
-        info = self._info
-        return bool(info[I_POS_ERR] <= self._tol and info[I_DIR_ERR] <= DIRECTION_TOL and info[I_LIMITS_OK] != 0.0)
+        out = self._out
+        return bool(out[I_POS_ERR] <= self._tol and out[I_DIR_ERR] <= DIRECTION_TOL and out[I_LIMITS_OK] != 0.0)
 
     @property
     def iterations(self) -> int:
-        return int(self._info[I_ITER])
+        return int(self._out[I_ITER])
 
     @property
     def position_error(self) -> float:
-        return float(self._info[I_POS_ERR])
+        return float(self._out[I_POS_ERR])
 
     @property
     def direction_error(self) -> float:
-        return float(self._info[I_DIR_ERR])
+        return float(self._out[I_DIR_ERR])
 
     @property
     def within_limits(self) -> bool:
-        return bool(self._info[I_LIMITS_OK] != 0.0)
+        return bool(self._out[I_LIMITS_OK] != 0.0)
 
     @property
     def restarts(self) -> int:
-        return int(self._info[I_RESTARTS])
+        return int(self._out[I_RESTARTS])
 
     @property
     def configuration(self) -> Configuration:
-        return Configuration._trusted(self._robot, self._cfg)
+        n = self._robot.n_segments
+        return Configuration._trusted(self._robot, self._out[N_INFO : N_INFO + 3 * n].reshape(n, 3))
 
     @property
     def tip_position(self) -> np.ndarray:
-        return self._info[I_TIP : I_TIP + 3]
+        return self._out[I_TIP : I_TIP + 3]
 
     @property
     def tip_direction(self) -> np.ndarray:
-        return self._info[I_TIP + 3 : I_TIP + 6]
+        return self._out[I_TIP + 3 : I_TIP + 6]
 
     @property
     def method(self) -> str:
@@ -149,7 +147,10 @@ class SolveResult:
 
     @property
     def history(self) -> np.ndarray | None:
-        return self._history
+        if not self._has_history:
+            return None
+        start = N_INFO + 3 * self._robot.n_segments
+        return self._out[start : start + int(self._out[I_NHIST])]
 
     def __repr__(self) -> str:
         return (
@@ -287,10 +288,12 @@ def solve(
     code = _check_options(tol, max_iter, method)
     inputs = _pack_inputs(position, direction, tol, max_iter, code, history)
     init = robot.straight_array if initial is None else _as_configuration(robot, initial).as_array()
-    cfg, info, hist = solve_packed(robot.kernel_blob, init, inputs)
-    if info[I_ITER] < 0:
-        _raise_input_fault(int(info[I_ITER]), inputs)
-    result = SolveResult(robot, cfg, info, tol, method, hist if history else None)
+    n = robot.n_segments
+    out = np.empty(N_INFO + 3 * n + (max_iter + 1 if history else 0))
+    fault = solve_packed(robot.kernel_blob, init, inputs, out)
+    if fault:
+        _raise_input_fault(fault, inputs)
+    result = SolveResult(robot, out, tol, method, history)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)
     return result

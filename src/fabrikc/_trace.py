@@ -140,7 +140,7 @@ def trace(
         _raise_input_fault(int(info[I_ITER]), inputs)
 
     n_hist = int(info[I_NHIST])
-    result = SolveResult(robot, cfg, info, tol, method, hist[:n_hist])
+    result = SolveResult(robot, np.concatenate((info, cfg.reshape(-1), hist[:n_hist])), tol, method, True)
     n_rows = 1 + 2 * (n_hist - 1)
     snapshots = []
     for r in range(n_rows):
