@@ -145,7 +145,7 @@ def scipy_solve(robot, positions, directions):
         sol = least_squares(residual, x0, bounds=(lo, hi), xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
         secs[j] = time.perf_counter() - t0
         cfg = to_cfg(sol.x)
-        for q, i in enumerate(cont):  # the disc limit: clip θ (the box is looser)
+        for i in cont:  # the disc limit: clip θ (the box is looser)
             cfg[i, 0] = min(cfg[i, 0], math.radians(segs[i].max_bend_deg))
         out[j] = cfg
     return out, secs

@@ -10,9 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fabrikc
-from fabrikc import Configuration, Robot, Segment, UnreachableTarget
+from fabrikc import Robot, Segment, UnreachableTarget
 
-from .conftest import EXAMPLES
 
 
 def _fk_tip(robot, configuration):

@@ -35,6 +35,10 @@ _SMALL = 1e-4
 METHOD_PAPER = 0
 METHOD_FABRIKC = 1
 
+#: The solver never evaluates the virtual link (eq. 3) beyond this bend: l = L/θ·tan(θ/2)
+#: grows without bound at π. Robot limits are capped here too (``Robot.table`` column 3).
+LINK_CAP = math.radians(179.0)
+
 
 # ---------------------------------------------------------------------------
 # Single-segment kinematics, eqs. (1)–(3), NaN-safe at θ → 0.

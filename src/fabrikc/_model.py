@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import InputError, RobotError
+from ._kernels import LINK_CAP
 
 __all__ = [
     "SegmentType",
@@ -32,8 +33,7 @@ __all__ = [
 #: bound as θ → 180°.
 DEFAULT_MAX_BEND_DEG = 160.0
 
-#: The solver never works closer than this to θ = 180° (a 180° limit means "no limit").
-_WORKING_BEND_CAP = math.radians(179.0)
+# The solver never works closer than LINK_CAP (179°) to θ = 180° (a 180° limit means "no limit").
 
 # Numeric codes used by the compiled kernels (column 0 of Robot.table).
 KIND_CONTINUUM = 0
@@ -198,7 +198,7 @@ class Robot:
         # [kind code, length_min, length_max, working bend limit, bend limit] (radians).
         table = np.array(
             [
-                (_KIND_CODE[s.type], s.length_min, s.length_max, min(s.max_bend, _WORKING_BEND_CAP), s.max_bend)
+                (_KIND_CODE[s.type], s.length_min, s.length_max, min(s.max_bend, LINK_CAP), s.max_bend)
                 for s in segments
             ],
             dtype=float,

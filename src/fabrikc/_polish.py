@@ -19,10 +19,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kernels import _clip, bend_frame, chain_from_params, link_factor, to_local
+from ._kernels import LINK_CAP, _clip, bend_frame, chain_from_params, to_local
 
-_LINK_CAP = math.radians(179.0)
-_LINK_AT_CAP = 0.5 * math.tan(0.5 * _LINK_CAP) / (0.5 * _LINK_CAP)
+_LINK_AT_CAP = 0.5 * math.tan(0.5 * LINK_CAP) / (0.5 * LINK_CAP)
 # The last bend is steered to stay this far (rad) inside its limit when the limit is active.
 _LAST_MARGIN = 1e-5
 _FD_STEP = 1e-7
@@ -68,7 +67,7 @@ def _tip_x(x, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R):
             else:
                 cd = 1.0
                 sd = 0.0
-        if t > _LINK_CAP:
+        if t > LINK_CAP:
             g = _LINK_AT_CAP
         elif t < 2e-4:
             g = 0.5 + t * t / 24.0

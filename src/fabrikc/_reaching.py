@@ -13,6 +13,7 @@ from numba import njit
 
 from ._polish import polish
 from ._kernels import (
+    LINK_CAP,
     METHOD_FABRIKC,
     _bend,
     _clamp_cone,
@@ -26,9 +27,6 @@ from ._kernels import (
     params_from_cfg,
 )
 
-# Above this θ the virtual link (eq. 3) is evaluated at the cap instead (the
-# plain paper method has no limits and would otherwise reach tan(π/2)).
-_LINK_CAP = math.radians(179.0)
 
 # Stall detection: every _WINDOW iterations of one run, the error must have
 # fallen below _RHO times its value at the window's start.
@@ -77,7 +75,7 @@ def forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, 
         ey = D[k + 1, 1]
         ez = D[k + 1, 2]
         if Lmax[k] > Lmin[k]:  # extensible: the length that keeps the joint's depth
-            g = link_factor(min(th[k], _LINK_CAP))
+            g = link_factor(min(th[k], LINK_CAP))
             ldes = (qx - J[k, 0]) * ex + (qy - J[k, 1]) * ey + (qz - J[k, 2]) * ez
             L[k] = _clip(ldes / g, Lmin[k], Lmax[k])
             l[k] = L[k] * g
@@ -106,7 +104,7 @@ def forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, 
             ux = D[0, 0]
             uy = D[0, 1]
             uz = D[0, 2]
-        t, g = _bend(ux, uy, uz, ex, ey, ez, _LINK_CAP)  # eqs. (7), (3)
+        t, g = _bend(ux, uy, uz, ex, ey, ez, LINK_CAP)  # eqs. (7), (3)
         th[k] = t
         l[k] = L[k] * g
         J[k, 0] = qx - l[k] * ex  # eq. (5)
@@ -154,7 +152,7 @@ def backward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax,
         dy = D[k, 1]
         dz = D[k, 2]
         if Lmax[k] > Lmin[k]:
-            g = link_factor(min(th[k], _LINK_CAP))
+            g = link_factor(min(th[k], LINK_CAP))
             ldes = (J[k, 0] - bx) * dx + (J[k, 1] - by) * dy + (J[k, 2] - bz) * dz
             L[k] = _clip(ldes / g, Lmin[k], Lmax[k])
             l[k] = L[k] * g
@@ -187,7 +185,7 @@ def backward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax,
                 )
             else:
                 ux, uy, uz = _clamp_cone(ux, uy, uz, dx, dy, dz, cosb[k], sinb[k])
-        t, g = _bend(dx, dy, dz, ux, uy, uz, _LINK_CAP)  # eqs. (7), (3)
+        t, g = _bend(dx, dy, dz, ux, uy, uz, LINK_CAP)  # eqs. (7), (3)
         th[k] = t
         l[k] = L[k] * g
         J[k, 0] = bx + l[k] * dx  # eq. (4)

@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import InputError
-from ._kernels import forward_frames, link_factor, segment_transform
+from ._kernels import LINK_CAP, forward_frames, link_factor, segment_transform
 from ._model import Configuration, Robot, SegmentType
 from ._solver import SolveResult, _as_configuration
 from ._trace import Trace
@@ -87,7 +87,7 @@ def _virtual(robot: Robot, cfg: np.ndarray, frames: np.ndarray) -> list[np.ndarr
     out = []
     for i, seg in enumerate(robot.segments):
         if seg.type is SegmentType.CONTINUUM:
-            l = cfg[i, 2] * link_factor(min(cfg[i, 0], np.radians(179.0)))
+            l = cfg[i, 2] * link_factor(min(cfg[i, 0], LINK_CAP))
             b, e = frames[i][:3, 3], frames[i + 1][:3, 3]
             out.append(np.vstack([b, b + l * frames[i][:3, 2], e]))
     return out
