@@ -159,3 +159,16 @@ def test_result_configuration_is_read_only(case1):
     result = fabrikc.solve(case1, [30.0, 20.0, 90.0])
     with pytest.raises(ValueError):
         result.configuration.theta[0] = 1.0
+
+
+def test_one_compiled_version_serves_every_call(case1, case2):
+    # a start given by the user must not compile a second version of the kernel
+    from fabrikc._driver import solve_packed
+
+    cfg = np.array([[0.5, 0.3, 50], [0.8, -1.2, 40], [0.6, 2.0, 30]])
+    p, z = _fk_tip(case1, cfg)
+    fabrikc.solve(case1, p, z)
+    fabrikc.solve(case1, p, z, initial=cfg)
+    fabrikc.solve(case1, p, z, initial=fabrikc.Configuration.from_array(case1, cfg))
+    fabrikc.solve(case2, [0, 0, 200.0], initial=case2.straight().to_list(), history=True)
+    assert len(solve_packed.signatures) == 1

@@ -21,7 +21,7 @@ from ._driver import (
 )
 from ._errors import InputError
 from ._model import Configuration, Robot
-from ._solver import DEFAULT_MAX_ITER, DEFAULT_TOL, DIRECTION_TOL, Method, _as_configuration, _check_options
+from ._solver import DEFAULT_MAX_ITER, DEFAULT_TOL, DIRECTION_TOL, Method, _check_options, _initial_array
 
 __all__ = ["BatchResult", "solve_batch"]
 
@@ -124,7 +124,7 @@ def solve_batch(
         if zero.any():
             raise InputError(f"directions row {int(np.argmax(zero))}: must be non-zero")
         targets[:, 3:] = dirs / norms[:, None]
-    init = robot.straight_array if initial is None else _as_configuration(robot, initial).as_array()
+    init = _initial_array(robot, initial)
     params = np.array((1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION))
     cfg = np.empty((n_targets, robot.n_segments, 3))
     info = np.empty((n_targets, N_INFO))

@@ -244,6 +244,19 @@ def _as_configuration(robot: Robot, configuration: Any) -> Configuration:
     return Configuration.from_array(robot, configuration)
 
 
+def _initial_array(robot: Robot, initial: Any) -> np.ndarray:
+    """The start configuration as the kernels take it: (n, 3) float64, C order, read-only.
+
+    Always the same array type, so a user's start does not compile a second
+    version of the kernels (read-only and writable arrays are different types).
+    """
+    if initial is None:
+        return robot.straight_array
+    arr = np.ascontiguousarray(_as_configuration(robot, initial).as_array())
+    arr.setflags(write=False)
+    return arr
+
+
 def forward(robot: Robot, configuration: Configuration | Sequence[dict[str, Any]] | npt.ArrayLike) -> ForwardResult:
     """Forward kinematics, eqs. (1)–(2), of every segment end.
 
@@ -287,7 +300,7 @@ def solve(
     """
     code = _check_options(tol, max_iter, method)
     inputs = _pack_inputs(position, direction, tol, max_iter, code, history)
-    init = robot.straight_array if initial is None else _as_configuration(robot, initial).as_array()
+    init = _initial_array(robot, initial)
     n = robot.n_segments
     out = np.empty(N_INFO + 3 * n + (max_iter + 1 if history else 0))
     fault = solve_packed(robot.kernel_blob, init, inputs, out)

@@ -11,7 +11,7 @@ import numpy.typing as npt
 from ._driver import I_ITER, I_NHIST, trace_one
 from ._kernels import angles_from_chain, cfg_from_params, chain_layout
 from ._model import Configuration, Robot
-from ._solver import DEFAULT_TOL, Method, SolveResult, _as_configuration, _check_options, _pack_inputs, _raise_input_fault
+from ._solver import DEFAULT_TOL, Method, SolveResult, _check_options, _initial_array, _pack_inputs, _raise_input_fault
 
 __all__ = ["ChainSnapshot", "Trace", "trace"]
 
@@ -130,7 +130,7 @@ def trace(
 
         raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
     inputs = _pack_inputs(position, direction, tol, max_iter, code, True)
-    init = robot.straight_array if initial is None else _as_configuration(robot, initial).as_array()
+    init = _initial_array(robot, initial)
     m = int(np.sum(robot.table[:, 0] == 0))
     width = 9 * m + 4
     rows = np.zeros((2 * max_iter + 1, width))
