@@ -145,3 +145,14 @@ def test_bench_quick_writes_markdown_and_json(tmp_path, capsys):
     assert results["random"]["case1/pose"]["methods"]["fabrikc"]["success"] >= 0.99
     text = (tmp_path / "BENCHMARKS.md").read_text()
     assert "Table IV" in text and "solves/s" in text and results["machine"]["numba"] in text
+
+
+@pytest.mark.parametrize("method", ["jacobian", "dls", "fabrikc", "paper"])
+def test_solve_every_method_from_the_cli(capsys, case2, method):
+    p, z = _target(case2, 9)
+    code, out, _ = _run(capsys, ["solve", CASE2, "--target", *map(str, p), "--direction", *map(str, z), "--method", method])
+    obj = json.loads(out)
+    assert obj["method"] == method
+    assert code == (0 if obj["converged"] else 1)
+    fk = fabrikc.forward(case2, obj["configuration"])
+    assert obj["position_error"] == pytest.approx(float(np.linalg.norm(fk.tip_position - p)), abs=1e-12)
