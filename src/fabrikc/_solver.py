@@ -199,19 +199,17 @@ def _pack_inputs(
     Shapes are checked here; finiteness and the direction's norm in the kernel
     (cheaper), which reports them for :func:`_raise_input_fault`.
     """
-    inputs = np.empty(12)
     if type(position) is np.ndarray and position.shape == (3,) and position.dtype.kind in "fi":
-        inputs[0:3] = position
+        p = position.tolist()
     else:
-        inputs[0:3] = _read3(position, "target position")
+        p = list(_read3(position, "target position"))
     if direction is None:
-        inputs[3:6] = 0.0
+        d = [0.0, 0.0, 0.0]
     elif type(direction) is np.ndarray and direction.shape == (3,) and direction.dtype.kind in "fi":
-        inputs[3:6] = direction
+        d = direction.tolist()
     else:
-        inputs[3:6] = _read3(direction, "target direction")
-    inputs[6:] = (0.0 if direction is None else 1.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if history else 0.0)
-    return inputs
+        d = list(_read3(direction, "target direction"))
+    return np.array(p + d + [0.0 if direction is None else 1.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if history else 0.0])
 
 
 def _raise_input_fault(code: int, inputs: np.ndarray) -> None:
@@ -224,11 +222,13 @@ def _raise_input_fault(code: int, inputs: np.ndarray) -> None:
 
 
 def _check_options(tol: Any, max_iter: Any, method: Any) -> int:
+    code = _METHOD_CODE.get(method)
+    if type(tol) is float and type(max_iter) is int and 0.0 < tol < math.inf and max_iter >= 0 and code is not None:
+        return code  # the common case, checked cheaply
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise InputError(f"tol must be a positive number, got {tol!r}")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 0:
         raise InputError(f"max_iter must be a non-negative integer, got {max_iter!r}")
-    code = _METHOD_CODE.get(method)
     if code is None:
         raise InputError(f"unknown method {method!r} (one of {', '.join(get_args(Method))})")
     return code
