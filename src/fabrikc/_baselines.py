@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from ._kernels import cfg_from_params, chain_layout, params_from_cfg
-from ._polish import _damped_step, _project, _tip_x, pack, unpack, variables
+from ._polish import _damped_step, _project, _tip_x, length_bounds, pack, unpack, variables
 
 METHOD_JACOBIAN = 2
 METHOD_DLS = 3
@@ -73,6 +73,7 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
     S = np.zeros(m + 1)
     params_from_cfg(table, init_cfg, cidx, gap_of, gmin, gmax, th, de, L, S)
     ext_pos, var_pos, nx, scale = variables(m, Lmin, Lmax, gmin, gmax)
+    lo, hi = length_bounds(nx, ext_pos, var_pos, Lmin, Lmax, gmin, gmax, scale)
     x = np.empty(nx)
     pack(x, m, ext_pos, var_pos, th, de, L, S, scale)
     _project(x, m, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
@@ -120,9 +121,7 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
                             jac[i, 2 * k] -= proj * n0
                             jac[i, 2 * k + 1] -= proj * n1
             for j in range(2 * m, nx):
-                if (x[j] * scale <= _lower(j, ext_pos, var_pos, Lmin, gmin) and dx[j] < 0.0) or (
-                    x[j] * scale >= _upper(j, ext_pos, var_pos, Lmax, gmax) and dx[j] > 0.0
-                ):
+                if (x[j] <= lo[j] and dx[j] < 0.0) or (x[j] >= hi[j] and dx[j] > 0.0):
                     for i in range(rows):
                         jac[i, j] = 0.0
             if not _damped_step(jac, e, rows, nx, lam, dx, work):
@@ -170,25 +169,3 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
     info[3] = 0.0
     info[4] = n_hist
     return cfg, info
-
-
-@njit(cache=True, inline="always")
-def _lower(j, ext_pos, var_pos, Lmin, gmin):
-    for k in range(ext_pos.shape[0]):
-        if ext_pos[k] == j:
-            return Lmin[k]
-    for g in range(var_pos.shape[0]):
-        if var_pos[g] == j:
-            return gmin[g]
-    return -np.inf
-
-
-@njit(cache=True, inline="always")
-def _upper(j, ext_pos, var_pos, Lmax, gmax):
-    for k in range(ext_pos.shape[0]):
-        if ext_pos[k] == j:
-            return Lmax[k]
-    for g in range(var_pos.shape[0]):
-        if var_pos[g] == j:
-            return gmax[g]
-    return np.inf

@@ -202,6 +202,22 @@ def variables(nb, Lmin, Lmax, gmin, gmax):
 
 
 @njit(cache=True, inline="always")
+def length_bounds(nx, ext_pos, var_pos, Lmin, Lmax, gmin, gmax, scale):
+    """Per variable (lo, hi) in variable units: the length ranges; ±inf for bending components."""
+    lo = np.full(nx, -np.inf)
+    hi = np.full(nx, np.inf)
+    for k in range(ext_pos.shape[0]):
+        if ext_pos[k] >= 0:
+            lo[ext_pos[k]] = Lmin[k] / scale
+            hi[ext_pos[k]] = Lmax[k] / scale
+    for g in range(var_pos.shape[0]):
+        if var_pos[g] >= 0:
+            lo[var_pos[g]] = gmin[g] / scale
+            hi[var_pos[g]] = gmax[g] / scale
+    return lo, hi
+
+
+@njit(cache=True, inline="always")
 def pack(x, nb, ext_pos, var_pos, th, de, L, S, scale):
     """(θ, δ, L, S) -> variables x."""
     for k in range(nb):
@@ -248,6 +264,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
     m = th.shape[0]
     nb = m - 1 if has_dir else m
     ext_pos, var_pos, nx, scale = variables(nb, Lmin, Lmax, gmin, gmax)
+    lo, hi = length_bounds(nx, ext_pos, var_pos, Lmin, Lmax, gmin, gmax, scale)
     x = np.empty(nx)
     pack(x, nb, ext_pos, var_pos, th, de, L, S, scale)
     _project(x, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
@@ -307,24 +324,11 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                             proj = use[i, 2 * k] * n0 + use[i, 2 * k + 1] * n1
                             use[i, 2 * k] -= proj * n0
                             use[i, 2 * k + 1] -= proj * n1
-            for k in range(m + 1):
-                for which in range(2):
-                    if which == 0:
-                        j = ext_pos[k] if k < m else -1
-                        if j < 0:
-                            continue
-                        lo = Lmin[k] / scale
-                        hi = Lmax[k] / scale
-                    else:
-                        j = var_pos[k]
-                        if j < 0:
-                            continue
-                        lo = gmin[k] / scale
-                        hi = gmax[k] / scale
-                    if (x[j] <= lo and xt[j] < x[j]) or (x[j] >= hi and xt[j] > x[j]):
-                        active = True
-                        for i in range(4):
-                            use[i, j] = 0.0
+            for j in range(2 * nb, nx):
+                if (x[j] <= lo[j] and xt[j] < x[j]) or (x[j] >= hi[j] and xt[j] > x[j]):
+                    active = True
+                    for i in range(4):
+                        use[i, j] = 0.0
             if active and not _step(use, r, 3, nx, mu, x, xt, dx, work):
                 break
             if has_dir:

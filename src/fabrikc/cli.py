@@ -65,34 +65,32 @@ def _count(text: str) -> int:
     return value
 
 
+def _add_target_options(p: argparse.ArgumentParser, targets_help: str, max_iter: int, methods: tuple[str, ...]) -> None:
+    """The robot, target and solver options shared by ``solve`` and ``plot``."""
+    p.add_argument("robot", help="robot file (TOML)")
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--target", nargs=3, type=_finite_float, metavar=("X", "Y", "Z"), help="tip position")
+    group.add_argument("--targets", metavar="FILE.csv", help=targets_help)
+    p.add_argument("--direction", nargs=3, type=_finite_float, metavar=("DX", "DY", "DZ"), help="tip direction (omit: free)")
+    p.add_argument("--initial", metavar="CONFIG.json", help="start configuration (default: straight)")
+    p.add_argument("--tol", type=_positive_float, default=DEFAULT_TOL, help=f"position tolerance (default {DEFAULT_TOL})")
+    p.add_argument("--max-iter", type=_count, default=max_iter, help=f"iteration bound (default {max_iter})")
+    p.add_argument("--method", choices=methods, default="fabrikc", help="solver (default fabrikc)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fabrikc``."""
     parser = _Parser(prog="fabrikc", description="Inverse kinematics of continuum robots (FABRIKc).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p_solve = sub.add_parser("solve", help="solve one target or a CSV of targets; prints JSON")
-    p_solve.add_argument("robot", help="robot file (TOML)")
-    group = p_solve.add_mutually_exclusive_group(required=True)
-    group.add_argument("--target", nargs=3, type=_finite_float, metavar=("X", "Y", "Z"), help="tip position")
-    group.add_argument("--targets", metavar="FILE.csv", help="CSV with header x,y,z,dx,dy,dz or x,y,z; prints JSON Lines")
-    p_solve.add_argument("--direction", nargs=3, type=_finite_float, metavar=("DX", "DY", "DZ"), help="tip direction (omit: free)")
-    p_solve.add_argument("--initial", metavar="CONFIG.json", help="start configuration (default: straight)")
-    p_solve.add_argument("--tol", type=_positive_float, default=DEFAULT_TOL, help=f"position tolerance (default {DEFAULT_TOL})")
-    p_solve.add_argument("--max-iter", type=_count, default=DEFAULT_MAX_ITER, help=f"iteration bound (default {DEFAULT_MAX_ITER})")
-    p_solve.add_argument("--method", choices=("fabrikc", "paper", "jacobian", "dls"), default="fabrikc", help="solver (default fabrikc)")
+    _add_target_options(p_solve, "CSV with header x,y,z,dx,dy,dz or x,y,z; prints JSON Lines",
+                        DEFAULT_MAX_ITER, ("fabrikc", "paper", "jacobian", "dls"))
     p_solve.add_argument("--history", action="store_true", help="include the per-iteration error history")
 
     p_plot = sub.add_parser("plot", help="solve and draw: .png/.svg (shape + convergence), .gif (the phases), .html (3D view)")
-    p_plot.add_argument("robot", help="robot file (TOML)")
-    pgroup = p_plot.add_mutually_exclusive_group(required=True)
-    pgroup.add_argument("--target", nargs=3, type=_finite_float, metavar=("X", "Y", "Z"), help="tip position")
-    pgroup.add_argument("--targets", metavar="FILE.csv", help="many targets, solutions overlaid (.png, .svg or .html)")
-    p_plot.add_argument("--direction", nargs=3, type=_finite_float, metavar=("DX", "DY", "DZ"), help="tip direction (omit: free)")
+    _add_target_options(p_plot, "many targets, solutions overlaid (.png, .svg or .html)", 200, ("fabrikc", "paper"))
     p_plot.add_argument("--out", required=True, metavar="FILE", help="output: .png, .svg, .gif or .html")
-    p_plot.add_argument("--initial", metavar="CONFIG.json", help="start configuration (default: straight)")
-    p_plot.add_argument("--tol", type=_positive_float, default=DEFAULT_TOL)
-    p_plot.add_argument("--max-iter", type=_count, default=200)
-    p_plot.add_argument("--method", choices=("fabrikc", "paper"), default="fabrikc")
 
     p_bench = sub.add_parser("bench", help="run the benchmarks (benchmarks/ in a source checkout); writes BENCHMARKS.md")
     p_bench.add_argument("--quick", action="store_true", help="small sets: a smoke run of about a minute")
