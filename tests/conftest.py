@@ -4,8 +4,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 import fabrikc
+
+# Seeded randomness: hypothesis draws the same examples on every run (and in CI).
+settings.register_profile("fabrikc", derandomize=True, database=None)
+settings.load_profile("fabrikc")
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
