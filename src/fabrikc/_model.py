@@ -33,7 +33,7 @@ __all__ = [
 #: bound as θ → 180°.
 DEFAULT_MAX_BEND_DEG = 160.0
 
-# The solver never bends a segment beyond LINK_CAP (179°); a 180° limit means "no limit".
+# The default solver never bends a segment beyond LINK_CAP (179°); a 180° limit means "no limit".
 
 # Numeric codes used by the compiled kernels (column 0 of Robot.table).
 KIND_CONTINUUM = 0
