@@ -156,3 +156,23 @@ def test_solve_every_method_from_the_cli(capsys, case2, method):
     assert code == (0 if obj["converged"] else 1)
     fk = fabrikc.forward(case2, obj["configuration"])
     assert obj["position_error"] == pytest.approx(float(np.linalg.norm(fk.tip_position - p)), abs=1e-12)
+
+
+def test_output_never_carries_nan(capsys, monkeypatch):
+    import fabrikc.cli as cli
+
+    def broken(*args, **kwargs):
+        class R:
+            converged = True
+            history = None
+
+            def to_dict(self):
+                return {"position_error": float("nan")}
+
+        return R()
+
+    monkeypatch.setattr(cli, "solve", broken)
+    code = main(["solve", CASE1, "--target", "1", "2", "3"])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.out == ""
+    assert captured.err.splitlines() == ["fabrikc: internal error: a non-finite number in the output (please report it)"]

@@ -103,7 +103,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _dump(obj: Any, out: TextIO) -> None:
-    out.write(json.dumps(obj, allow_nan=False))
+    try:
+        text = json.dumps(obj, allow_nan=False)
+    except ValueError:  # a NaN or infinity would be a bug; never print one
+        raise FabrikcError("internal error: a non-finite number in the output (please report it)") from None
+    out.write(text)
     out.write("\n")
 
 
