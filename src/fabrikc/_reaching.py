@@ -11,6 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._baselines import METHOD_DLS, baseline_kernel
 from ._polish import polish
 from ._kernels import (
     LINK_CAP,
@@ -36,6 +37,9 @@ _RHO = 0.5
 _POLISH_STEPS = 60
 # Restarts that first pull bends pinned on their limits inwards (by 4%·q·restart).
 _PULL_RESTARTS = 4
+# At this restart, damped least squares (the dls baseline, at most _DLS_ITER iterations) is tried.
+_DLS_RESTART = 2
+_DLS_ITER = 100
 
 
 @njit(cache=True, inline="always")
@@ -455,6 +459,26 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                     break
             if done:
                 break
+            if restarts == _DLS_RESTART:
+                # Shapes with several bends close to their limits can defeat the reaching
+                # phases from every start; damped least squares on the full pose from the
+                # caller's start, then the finish above (exact direction), gets most of them.
+                cfg_d, info_d = baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, _DLS_ITER, METHOD_DLS, np.empty(0))
+                it += int(info_d[0])
+                params_from_cfg(table, cfg_d, cidx, gap_of, gmin, gmax, th, de, L, S)
+                for k in range(m):
+                    th[k] = min(th[k], bmax[k])
+                e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
+                it += steps
+                polish_steps += steps
+                if e2 < best_err:
+                    best_err = e2
+                    best_D[:, :] = D
+                    best_L[:] = L
+                    best_S[:] = S
+                if e2 <= tol:
+                    err = e2
+                    break
             # ... and otherwise restart from a seeded start inside the limits.
             _seed_start(restarts, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S)
             px, py, pz = chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
