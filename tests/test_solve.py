@@ -172,3 +172,18 @@ def test_one_compiled_version_serves_every_call(case1, case2):
     fabrikc.solve(case1, p, z, initial=fabrikc.Configuration.from_array(case1, cfg))
     fabrikc.solve(case2, [0, 0, 200.0], initial=case2.straight().to_list(), history=True)
     assert len(solve_packed.signatures) == 1
+
+
+def test_configuration_within_limits_agrees_with_the_solver(case2):
+    rng = np.random.default_rng(51)
+    cfg = fabrikc.random_configuration(case2, rng)
+    assert cfg.within_limits()
+    bent = cfg.as_array()
+    bent[1, 0] = np.radians(95.0)  # past the 90° limit
+    assert not fabrikc.Configuration.from_array(case2, bent).within_limits()
+    longer = cfg.as_array()
+    longer[0, 2] = 151.0  # past the feed's range
+    assert not fabrikc.Configuration.from_array(case2, longer).within_limits()
+    p, z = _fk_tip(case2, cfg)
+    result = fabrikc.solve(case2, p, z)
+    assert result.within_limits == result.configuration.within_limits() is True

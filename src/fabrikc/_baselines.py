@@ -76,7 +76,7 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
     lo, hi = length_bounds(nx, ext_pos, var_pos, Lmin, Lmax, gmin, gmax, scale)
     x = np.empty(nx)
     pack(x, m, ext_pos, var_pos, th, de, L, S, scale)
-    _project(x, m, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
+    _project(x, m, bmax, lo, hi)
     rows = 6 if has_dir else 3
     R = np.empty((3, 3))
     e = np.zeros(6)
@@ -138,7 +138,7 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
                     dx[j] *= _MAX_STEP / norm
         for j in range(nx):
             xt[j] = x[j] + dx[j]
-        _project(xt, m, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
+        _project(xt, m, bmax, lo, hi)
         p2, a2 = _residual(xt, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e2)
         c2 = 0.0
         for i in range(rows):

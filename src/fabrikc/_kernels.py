@@ -28,6 +28,8 @@ import numpy as np
 from numba import njit
 
 KIND_CONTINUUM = 0
+KIND_RIGID = 1
+KIND_PRISMATIC = 2
 
 # Below this |x| the series branches are used (their truncation error is < 1e-16).
 _SMALL = 1e-4
@@ -260,6 +262,15 @@ def chain_layout(table):
             gmin[k] += table[i, 1]
             gmax[k] += table[i, 2]
     return m, cidx, gap_of, gmin, gmax
+
+
+@njit(cache=True, inline="always")
+def chain_reach(Lmax, gmax):
+    """Sum of the longest continuum lengths and straight gaps: the robot's reach (robot units)."""
+    reach = gmax[gmax.shape[0] - 1]
+    for k in range(Lmax.shape[0]):
+        reach += Lmax[k] + gmax[k]
+    return reach
 
 
 @njit(cache=True)

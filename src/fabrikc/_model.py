@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import InputError, RobotError
-from ._kernels import LINK_CAP
+from ._kernels import KIND_CONTINUUM, KIND_PRISMATIC, KIND_RIGID, LINK_CAP
 
 __all__ = [
     "SegmentType",
@@ -35,10 +35,6 @@ DEFAULT_MAX_BEND_DEG = 160.0
 
 # The default solver never bends a segment beyond LINK_CAP (179°); a 180° limit means "no limit".
 
-# Numeric codes used by the compiled kernels (column 0 of Robot.table).
-KIND_CONTINUUM = 0
-KIND_RIGID = 1
-KIND_PRISMATIC = 2
 
 
 class SegmentType(str, Enum):

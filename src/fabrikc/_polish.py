@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kernels import LINK_CAP, _clip, bend_frame, chain_from_params, to_local
+from ._kernels import LINK_CAP, _clip, bend_frame, chain_from_params, chain_reach, to_local
 
 _LINK_AT_CAP = 0.5 * math.tan(0.5 * LINK_CAP) / (0.5 * LINK_CAP)
 # The last bend is steered to stay this far (rad) inside its limit when the limit is active.
@@ -88,9 +88,8 @@ def _tip_x(x, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R):
 
 
 @njit(cache=True, inline="always")
-def _project(x, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale):
-    """Project the variables into the limits (disc per bending vector, box per length)."""
-    m = bmax.shape[0]
+def _project(x, nb, bmax, lo, hi):
+    """Project the variables into the limits: a disc per bending vector, [lo, hi] for the rest."""
     for k in range(nb):
         bx = x[2 * k]
         by = x[2 * k + 1]
@@ -98,12 +97,8 @@ def _project(x, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale):
         if t > bmax[k]:
             x[2 * k] = bx * bmax[k] / t
             x[2 * k + 1] = by * bmax[k] / t
-    for k in range(m):
-        if ext_pos[k] >= 0:
-            x[ext_pos[k]] = _clip(x[ext_pos[k]], Lmin[k] / scale, Lmax[k] / scale)
-    for g in range(m + 1):
-        if var_pos[g] >= 0:
-            x[var_pos[g]] = _clip(x[var_pos[g]], gmin[g] / scale, gmax[g] / scale)
+    for j in range(2 * nb, x.shape[0]):
+        x[j] = _clip(x[j], lo[j], hi[j])
 
 
 @njit(cache=True, inline="always")
@@ -195,10 +190,7 @@ def variables(nb, Lmin, Lmax, gmin, gmax):
         if gmax[g] > gmin[g]:
             var_pos[g] = nx
             nx += 1
-    scale = gmax[m]
-    for k in range(m):
-        scale += Lmax[k] + gmax[k]
-    return ext_pos, var_pos, nx, max(scale, 1e-300)
+    return ext_pos, var_pos, nx, max(chain_reach(Lmax, gmax), 1e-300)
 
 
 @njit(cache=True, inline="always")
@@ -267,7 +259,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
     lo, hi = length_bounds(nx, ext_pos, var_pos, Lmin, Lmax, gmin, gmax, scale)
     x = np.empty(nx)
     pack(x, nb, ext_pos, var_pos, th, de, L, S, scale)
-    _project(x, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
+    _project(x, nb, bmax, lo, hi)
     zx = tz[0]
     zy = tz[1]
     zz = tz[2]
@@ -347,7 +339,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                     r2[3] = scale * (t_last - (bmax[m - 1] - _LAST_MARGIN))
                     if not _step(use, r2, 4, nx, mu, x, xt, dx, work):
                         break
-            _project(xt, nb, ext_pos, var_pos, bmax, Lmin, Lmax, gmin, gmax, scale)
+            _project(xt, nb, bmax, lo, hi)
             qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
             back = 0
             while has_dir and qt > bmax[m - 1] + 1e-12 and back < 6:  # still past the limit: shorten

@@ -24,6 +24,7 @@ from ._kernels import (
     cfg_from_params,
     chain_from_params,
     chain_layout,
+    chain_reach,
     link_factor,
     params_from_cfg,
 )
@@ -249,6 +250,22 @@ def _seed_start(restart, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S):
         S[g] = gmin[g] + u * (gmax[g] - gmin[g])
 
 
+@njit(cache=True, inline="always")
+def _copy_chain(D, L, S, to_D, to_L, to_S):
+    """Keep a chain state (directions, lengths, gaps)."""
+    to_D[:, :] = D
+    to_L[:] = L
+    to_S[:] = S
+
+
+@njit(cache=True, inline="always")
+def _load_chain(base, D, L, S, th, de, to_L, to_S, R):
+    """Parameters (θ, δ, L, S) of a kept chain state, for the Gauss–Newton finish."""
+    angles_from_chain(base, D, th, de, R)
+    to_L[:] = L
+    to_S[:] = S
+
+
 @njit(cache=True)
 def _snapshot(trace, row, base, J, D, l, L, S):
     """Record the joint chain in trace[row]: [J (3m), D (3(m+1)), l (m), L (m), S (m+1)]."""
@@ -347,9 +364,7 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
         _snapshot(trace, 0, base, J, D, l, L, S)
         n_trace = 1
     best_err = err
-    best_D[:, :] = D
-    best_L[:] = L
-    best_S[:] = S
+    _copy_chain(D, L, S, best_D, best_L, best_S)
     it = 0
     restarts = 0
     polish_steps = 0
@@ -363,10 +378,7 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
         window_err = err
         run_it = 0
         polished = False
-        reach = gmax[m]
-        for k in range(m):
-            reach += Lmax[k] + gmax[k]
-        switch = switch_frac * reach
+        switch = switch_frac * chain_reach(Lmax, gmax)
         while err > tol and it < max_iter:
             forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
             if n_trace < nt:
@@ -384,9 +396,7 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                 n_hist += 1
             if not limited or err < best_err:
                 best_err = err
-                best_D[:, :] = D
-                best_L[:] = L
-                best_S[:] = S
+                _copy_chain(D, L, S, best_D, best_L, best_S)
             if not limited or err <= tol:
                 continue
             stalled = False
@@ -400,44 +410,32 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
             # damped Gauss–Newton, which converges faster than the linear tail of
             # the reaching iteration ...
             if not stalled:
-                keep_D[:, :] = D
-                keep_L[:] = L
-                keep_S[:] = S
-            angles_from_chain(base, best_D, th, de, R)
-            L[:] = best_L
-            S[:] = best_S
+                _copy_chain(D, L, S, keep_D, keep_L, keep_S)
+            _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
             e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
             it += steps
             polish_steps += steps
             if e2 <= tol:
                 best_err = e2
-                best_D[:, :] = D
-                best_L[:] = L
-                best_S[:] = S
+                _copy_chain(D, L, S, best_D, best_L, best_S)
                 err = e2
                 break
             if not stalled:
                 # Not there yet: forget the attempt, go on reaching from the same chain.
                 polished = True
-                angles_from_chain(base, keep_D, th, de, R)
-                L[:] = keep_L
-                S[:] = keep_S
+                _load_chain(base, keep_D, keep_L, keep_S, th, de, L, S, R)
                 chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
                 continue
             if e2 < best_err:
                 best_err = e2
-                best_D[:, :] = D
-                best_L[:] = L
-                best_S[:] = S
+                _copy_chain(D, L, S, best_D, best_L, best_S)
             # A shape pinned on a bending limit is often a limit-made local minimum
             # while a solution lies inside: pull the pinned bends inwards and let
             # Gauss–Newton look from there.
             restarts += 1
             done = False
             for q in range(4 if restarts <= _PULL_RESTARTS else 0):
-                angles_from_chain(base, best_D, th, de, R)
-                L[:] = best_L
-                S[:] = best_S
+                _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
                 pinned = False
                 for k in range(m):
                     if th[k] >= bmax[k] * (1.0 - 1e-6):
@@ -450,9 +448,7 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                 polish_steps += steps
                 if e2 < best_err:
                     best_err = e2
-                    best_D[:, :] = D
-                    best_L[:] = L
-                    best_S[:] = S
+                    _copy_chain(D, L, S, best_D, best_L, best_S)
                 if e2 <= tol:
                     err = e2
                     done = True
@@ -473,9 +469,7 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                 polish_steps += steps
                 if e2 < best_err:
                     best_err = e2
-                    best_D[:, :] = D
-                    best_L[:] = L
-                    best_S[:] = S
+                    _copy_chain(D, L, S, best_D, best_L, best_S)
                 if e2 <= tol:
                     err = e2
                     break
@@ -488,17 +482,13 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
             polished = False
         # Finish a run that ended on the iteration bound near the target.
         if limited and best_err > tol:
-            angles_from_chain(base, best_D, th, de, R)
-            L[:] = best_L
-            S[:] = best_S
+            _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
             e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
             polish_steps += steps
             it += steps
             if e2 < best_err:
                 best_err = e2
-                best_D[:, :] = D
-                best_L[:] = L
-                best_S[:] = S
+                _copy_chain(D, L, S, best_D, best_L, best_S)
     # Configuration of the best chain: θ, δ from its directions (eqs. 6, 7, 13).
     params_from_cfg(table, init_cfg, cidx, gap_of, gmin, gmax, th, de, L, S)  # δ for straight segments
     angles_from_chain(base, best_D, th, de, R)
