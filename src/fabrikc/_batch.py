@@ -21,7 +21,7 @@ from ._driver import (
 )
 from ._errors import InputError
 from ._model import Configuration, Robot
-from ._solver import DEFAULT_MAX_ITER, DEFAULT_TOL, DIRECTION_TOL, Method, _check_options, _initial_array
+from ._solver import DEFAULT_MAX_ITER, DEFAULT_TOL, DIRECTION_TOL, Method, _check_options, _initial_array, solution_object
 
 __all__ = ["BatchResult", "solve_batch"]
 
@@ -62,17 +62,10 @@ class BatchResult:
 
     def to_dict(self, i: int) -> dict[str, Any]:
         """Target ``i`` as the CLI's JSON solution object."""
-        return {
-            "converged": bool(self.converged[i]),
-            "iterations": int(self.iterations[i]),
-            "position_error": float(self.position_error[i]),
-            "direction_error": float(self.direction_error[i]),
-            "within_limits": bool(self.within_limits[i]),
-            "restarts": int(self.restarts[i]),
-            "method": self.method,
-            "configuration": self.configuration(i).to_list(),
-            "tip": {"position": self.tip_positions[i].tolist(), "direction": self.tip_directions[i].tolist()},
-        }
+        return solution_object(
+            self.converged[i], self.iterations[i], self.position_error[i], self.direction_error[i], self.within_limits[i],
+            self.restarts[i], self.method, self.configuration(i), self.tip_positions[i], self.tip_directions[i],
+        )
 
 
 def _rows3(value: npt.ArrayLike, what: str) -> np.ndarray:

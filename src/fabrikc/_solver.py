@@ -68,6 +68,32 @@ class ForwardResult:
         return self.frames[-1, :3, 2]
 
 
+def solution_object(
+    converged: bool,
+    iterations: int,
+    position_error: float,
+    direction_error: float,
+    within_limits: bool,
+    restarts: int,
+    method: str,
+    configuration: Configuration,
+    tip_position: np.ndarray,
+    tip_direction: np.ndarray,
+) -> dict[str, Any]:
+    """The CLI's JSON solution object (one place for its fields, single and batch)."""
+    return {
+        "converged": bool(converged),
+        "iterations": int(iterations),
+        "position_error": float(position_error),
+        "direction_error": float(direction_error),
+        "within_limits": bool(within_limits),
+        "restarts": int(restarts),
+        "method": method,
+        "configuration": configuration.to_list(),
+        "tip": {"position": tip_position.tolist(), "direction": tip_direction.tolist()},
+    }
+
+
 class SolveResult:
     """The outcome of :func:`solve`, verified by independent forward kinematics.
 
@@ -161,17 +187,10 @@ class SolveResult:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON solution object of the CLI."""
-        return {
-            "converged": self.converged,
-            "iterations": self.iterations,
-            "position_error": self.position_error,
-            "direction_error": self.direction_error,
-            "within_limits": self.within_limits,
-            "restarts": self.restarts,
-            "method": self._method,
-            "configuration": self.configuration.to_list(),
-            "tip": {"position": self.tip_position.tolist(), "direction": self.tip_direction.tolist()},
-        }
+        return solution_object(
+            self.converged, self.iterations, self.position_error, self.direction_error, self.within_limits,
+            self.restarts, self._method, self.configuration, self.tip_position, self.tip_direction,
+        )
 
 
 def _read3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:

@@ -137,9 +137,10 @@ def _solve_file(robot: Robot, path: str, options: dict[str, Any], with_history: 
     row = 0
     for positions, directions in iter_target_chunks(path):
         if with_history:  # histories come from the one-target solver
-            results = [solve(robot, p, None if directions is None else d, history=True, **options)
-                       for p, d in zip(positions, directions if directions is not None else [None] * len(positions))]
-            objs = [_solution(res, True) for res in results]
+            objs = [
+                _solution(solve(robot, positions[i], None if directions is None else directions[i], history=True, **options), True)
+                for i in range(positions.shape[0])
+            ]
         else:
             batch = solve_batch(robot, positions, directions, **options)
             objs = [batch.to_dict(i) for i in range(len(batch))]
