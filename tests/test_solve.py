@@ -171,6 +171,9 @@ def test_one_compiled_version_serves_every_call(case1, case2):
     fabrikc.solve(case1, p, z, initial=cfg)
     fabrikc.solve(case1, p, z, initial=fabrikc.Configuration.from_array(case1, cfg))
     fabrikc.solve(case2, [0, 0, 200.0], initial=case2.straight().to_list(), history=True)
+    # nor do integer or float32 targets, an integer tolerance or a numpy integer bound
+    fabrikc.solve(case1, np.array([30, 20, 90]), np.array([0, 0, 1]), tol=1, max_iter=np.int64(50))
+    fabrikc.solve(case1, p.astype(np.float32), tuple(z), method="dls")
     assert len(solve_packed.signatures) == 1
 
 

@@ -131,12 +131,14 @@ def checked_target(inputs, target):
 
 
 @njit(cache=True)
-def solve_packed(blob, init_cfg, inputs, out):
-    """The per-call entry: few arguments and nothing returned but a status, since
-    passing and above all returning arrays is what a call from Python costs.
+def solve_packed(blob, init_cfg, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method):
+    """The per-call entry: scalars rather than a packed input array, and nothing
+    returned but a status, since building, passing and above all returning arrays
+    is what a call from Python costs.
 
     blob: (n+4, 5) = the 4x4 base frame (rows 0–3, columns 0–3) over the robot table;
-    inputs: [position (3), direction (3), params (N_PARAMS), want_history];
+    (x, y, z), (zx, zy, zz): target position and direction (floats); has_dir, max_iter,
+    method: ints; tol: float. The history is recorded as far as ``out`` has room.
     out: (N_INFO + 3n [+ max_iter + 1]) receives [info | cfg (n, 3) row-major | history].
     Returns 0, or a fault code of ``checked_target``.
     """
@@ -153,12 +155,24 @@ def solve_packed(blob, init_cfg, inputs, out):
     cfg = out[N_INFO : N_INFO + 3 * n].reshape((n, 3))
     hist = out[N_INFO + 3 * n :]
     info[:] = 0.0
+    inputs = np.empty(6 + N_PARAMS)
+    inputs[0] = x
+    inputs[1] = y
+    inputs[2] = z
+    inputs[3] = zx
+    inputs[4] = zy
+    inputs[5] = zz
+    inputs[6 + P_HAS_DIR] = has_dir
+    inputs[6 + P_TOL] = tol
+    inputs[6 + P_MAX_ITER] = max_iter
+    inputs[6 + P_METHOD] = method
+    inputs[6 + P_SWITCH] = SWITCH_FRACTION
     target = np.empty(6)
     fault = checked_target(inputs, target)
     if fault != 0:
         info[I_ITER] = fault
         return fault
-    _solve_into(table, base, target, init_cfg, inputs[6 : 6 + N_PARAMS], hist, cfg, info, np.empty((0, 1)))
+    _solve_into(table, base, target, init_cfg, inputs[6:], hist, cfg, info, np.empty((0, 1)))
     return 0
 
 

@@ -210,34 +210,39 @@ def _read3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
     return x, y, z
 
 
-def _pack_inputs(
-    position: npt.ArrayLike, direction: npt.ArrayLike | None, tol: float, max_iter: int, code: int, history: bool
-) -> np.ndarray:
-    """The kernel's input array: [position, direction, has_dir, tol, max_iter, method, switch, history].
+def _target_floats(position: npt.ArrayLike, direction: npt.ArrayLike | None) -> tuple[float, ...]:
+    """The target as six Python floats (direction zeros when ``None``).
 
     Shapes are checked here; finiteness and the direction's norm in the kernel
-    (cheaper), which reports them for :func:`_raise_input_fault`.
+    (cheaper), which reports them for :func:`_raise_input_fault`. Always floats,
+    so that every call meets the same compiled version of the kernel.
     """
-    if type(position) is np.ndarray and position.shape == (3,) and position.dtype.kind in "fi":
-        p = position.tolist()
+    if type(position) is np.ndarray and position.shape == (3,) and position.dtype.kind == "f":
+        x, y, z = position.tolist()  # fast path: the usual call from numpy code
     else:
-        p = list(_read3(position, "target position"))
+        x, y, z = _read3(position, "target position")
     if direction is None:
-        d = [0.0, 0.0, 0.0]
-    elif type(direction) is np.ndarray and direction.shape == (3,) and direction.dtype.kind in "fi":
-        d = direction.tolist()
+        return x, y, z, 0.0, 0.0, 0.0
+    if type(direction) is np.ndarray and direction.shape == (3,) and direction.dtype.kind == "f":
+        zx, zy, zz = direction.tolist()
     else:
-        d = list(_read3(direction, "target direction"))
-    return np.array(p + d + [0.0 if direction is None else 1.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if history else 0.0])
+        zx, zy, zz = _read3(direction, "target direction")
+    return x, y, z, zx, zy, zz
 
 
-def _raise_input_fault(code: int, inputs: np.ndarray) -> None:
-    """Turn the kernel's input-check code into the InputError it stands for."""
+def _pack_inputs(position: npt.ArrayLike, direction: npt.ArrayLike | None, tol: float, max_iter: int, code: int) -> np.ndarray:
+    """The input array of ``trace_one``: [position, direction, has_dir, tol, max_iter, method, switch]."""
+    target = _target_floats(position, direction)
+    return np.array([*target, 0.0 if direction is None else 1.0, tol, max_iter, code, SWITCH_FRACTION], dtype=np.float64)
+
+
+def _raise_input_fault(code: int, target: Sequence[float]) -> None:
+    """Turn the kernel's input-check code into the InputError it stands for (target: the six floats)."""
     if code == -1:
-        raise InputError(f"target position must be finite, got {inputs[0:3].tolist()}")
+        raise InputError(f"target position must be finite, got {list(target[0:3])}")
     if code == -2:
-        raise InputError(f"target direction must be finite, got {inputs[3:6].tolist()}")
-    raise InputError(f"target direction must be non-zero, got {inputs[3:6].tolist()}")
+        raise InputError(f"target direction must be finite, got {list(target[3:6])}")
+    raise InputError(f"target direction must be non-zero, got {list(target[3:6])}")
 
 
 def _check_options(tol: Any, max_iter: Any, method: Any) -> int:
@@ -318,13 +323,14 @@ def solve(
             non-converged result.
     """
     code = _check_options(tol, max_iter, method)
-    inputs = _pack_inputs(position, direction, tol, max_iter, code, history)
+    x, y, z, zx, zy, zz = target = _target_floats(position, direction)
     init = _initial_array(robot, initial)
-    n = robot.n_segments
-    out = np.empty(N_INFO + 3 * n + (max_iter + 1 if history else 0))
-    fault = solve_packed(robot.kernel_blob, init, inputs, out)
+    out = np.empty(N_INFO + 3 * robot.n_segments + (max_iter + 1 if history else 0))
+    fault = solve_packed(
+        robot.kernel_blob, init, out, x, y, z, zx, zy, zz, 0 if direction is None else 1, float(tol), int(max_iter), code
+    )
     if fault:
-        _raise_input_fault(fault, inputs)
+        _raise_input_fault(fault, target)
     result = SolveResult(robot, out, tol, method, history)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)

@@ -129,7 +129,7 @@ def trace(
         from ._errors import InputError
 
         raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
-    inputs = _pack_inputs(position, direction, tol, max_iter, code, True)
+    inputs = _pack_inputs(position, direction, tol, max_iter, code)
     init = _initial_array(robot, initial)
     m = int(np.sum(robot.table[:, 0] == 0))
     width = 9 * m + 4
@@ -137,7 +137,7 @@ def trace(
     hist = np.empty(max_iter + 1)
     cfg, info = trace_one(robot.table, robot.base, inputs, init, hist, rows)
     if info[I_ITER] < 0:
-        _raise_input_fault(int(info[I_ITER]), inputs)
+        _raise_input_fault(int(info[I_ITER]), inputs[:6].tolist())
 
     n_hist = int(info[I_NHIST])
     result = SolveResult(robot, np.concatenate((info, cfg.reshape(-1), hist[:n_hist])), tol, method, True)
