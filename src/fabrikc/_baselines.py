@@ -33,7 +33,7 @@ _MAX_STEP = 0.3  # jacobian: cap on |Δx| per iteration (rad, or reach units)
 _DIR_TOL = 1e-6  # stop when the direction is this close (rad), as the solution check requires
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _residual(x, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e):
     """Fill e with the pose residual; return (position error, direction error)."""
     m = L.shape[0]
@@ -55,7 +55,7 @@ def _residual(x, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e):
     return pos, ang
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist):
     """Solve one target with ``jacobian`` or ``dls``; same outputs as ``solve_kernel``."""
     n = table.shape[0]

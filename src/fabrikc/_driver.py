@@ -40,7 +40,7 @@ N_INFO = 13
 SWITCH_FRACTION = 0.1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def verify(table, base, cfg, target, has_dir, info):
     """Fill info[I_POS_ERR:] from the forward kinematics of cfg."""
     frames = forward_frames(table, base, cfg)
@@ -75,7 +75,7 @@ def verify(table, base, cfg, target, has_dir, info):
         info[I_TIP + 3 + r] = tip[r, 2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info, trace):
     has_dir = params[P_HAS_DIR] != 0.0
     method = int(params[P_METHOD])
@@ -106,7 +106,7 @@ def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info, trac
     verify(table, base, cfg_out, target, has_dir, info)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def checked_target(inputs, target):
     """Copy inputs[:6] to target, the direction normalized; return 0 or a fault code.
 
@@ -130,7 +130,7 @@ def checked_target(inputs, target):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_packed(blob, init_cfg, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method):
     """The per-call entry: scalars rather than a packed input array, and nothing
     returned but a status, since building, passing and above all returning arrays
@@ -176,7 +176,7 @@ def solve_packed(blob, init_cfg, out, x, y, z, zx, zy, zz, has_dir, tol, max_ite
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def trace_one(table, base, inputs, init_cfg, hist, trace):
     """As ``solve_packed`` (inputs likewise), also recording the joint chain after every phase into ``trace``."""
     cfg = np.zeros((table.shape[0], 3))
@@ -190,7 +190,7 @@ def trace_one(table, base, inputs, init_cfg, hist, trace):
     return cfg, info
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def solve_many(table, base, targets, init_cfg, params, cfg_out, info_out):
     """Solve targets (N, 6) in parallel over all threads into cfg_out (N, n, 3), info_out (N, N_INFO)."""
     hist = np.empty(0)

@@ -2,6 +2,10 @@
 
 Everything here is numba ``nopython`` code over plain float arrays (no Python
 objects in the loops), compiled once and cached on disk (``cache=True``).
+Every kernel module compiles with ``error_model="numpy"``: a float division
+then carries no zero check (numba's default raises ZeroDivisionError, at the
+cost of a branch per division, ~15 % of the run time here). Each division in
+these modules is guarded by its own small-value branch instead.
 Equation numbers refer to Zhang, Xu et al., "FABRIKc: an Efficient Iterative
 Inverse Kinematics Solver for Continuum Robots" (``docs/conventions.md``).
 
@@ -47,7 +51,7 @@ LINK_CAP = math.radians(179.0)
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def sinc(x: float) -> float:
     """sin(x)/x, with its Taylor series near 0 (no 0/0)."""
     if abs(x) < _SMALL:
@@ -55,14 +59,14 @@ def sinc(x: float) -> float:
     return math.sin(x) / x
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def one_minus_cos_over(theta: float) -> float:
     """(1 - cos θ)/θ = sin(θ/2)·sinc(θ/2): exact for θ → 0 (no cancellation)."""
     h = 0.5 * theta
     return math.sin(h) * sinc(h)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def link_factor(theta: float) -> float:
     """Virtual link length per unit segment length, tan(θ/2)/θ (eq. 3); 1/2 at θ = 0."""
     h = 0.5 * theta
@@ -71,7 +75,7 @@ def link_factor(theta: float) -> float:
     return 0.5 * math.tan(h) / h
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def segment_transform(theta: float, delta: float, length: float, out: np.ndarray) -> None:
     """Write the 4x4 transform from a continuum segment's base to its end frame.
 
@@ -103,7 +107,7 @@ def segment_transform(theta: float, delta: float, length: float, out: np.ndarray
     out[3, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def forward_frames(table: np.ndarray, base: np.ndarray, cfg: np.ndarray) -> np.ndarray:
     """Frames of the base (index 0) and of every segment end (index i+1), shape (n+1, 4, 4).
 
@@ -138,7 +142,7 @@ def forward_frames(table: np.ndarray, base: np.ndarray, cfg: np.ndarray) -> np.n
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _angle(ax, ay, az, bx, by, bz):
     """Angle between unit vectors, eq. (7) written as atan2(|a×b|, a·b) (accurate near 0 and π)."""
     cx = ay * bz - az * by
@@ -147,7 +151,7 @@ def _angle(ax, ay, az, bx, by, bz):
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _bend(ax, ay, az, bx, by, bz, cap):
     """(θ, tan(θ/2)/θ) between unit vectors a and b: eqs. (7) and (3) without tan.
 
@@ -167,7 +171,7 @@ def _bend(ax, ay, az, bx, by, bz, cap):
     return t, s / ((1.0 + c) * t)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _clamp_cone(ux, uy, uz, cx, cy, cz, ca, sa):
     """The unit vector nearest to u inside the cone around unit c whose half-angle has cosine ca, sine sa."""
     dot = ux * cx + uy * cy + uz * cz
@@ -187,7 +191,7 @@ def _clamp_cone(ux, uy, uz, cx, cy, cz, ca, sa):
     return ca * cx + f * wx, ca * cy + f * wy, ca * cz + f * wz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clamp_two_cones(ux, uy, uz, ax, ay, az, alpha, ca, sa, bx, by, bz, beta, cb, sb):
     """Nearest unit vector to u inside both cones (a, alpha) and (b, beta).
 
@@ -229,7 +233,7 @@ def _clamp_two_cones(ux, uy, uz, ax, ay, az, alpha, ca, sa, bx, by, bz, beta, cb
     return x1 / nrm, y1 / nrm, z1 / nrm
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _clip(x, lo, hi):
     return lo if x < lo else (hi if x > hi else x)
 
@@ -239,7 +243,7 @@ def _clip(x, lo, hi):
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def chain_layout(table):
     """(m, cidx, gap_of, gmin, gmax): continuum indices and straight-gap length ranges."""
     n = table.shape[0]
@@ -264,7 +268,7 @@ def chain_layout(table):
     return m, cidx, gap_of, gmin, gmax
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def chain_reach(Lmax, gmax):
     """Sum of the longest continuum lengths and straight gaps: the robot's reach (robot units)."""
     reach = gmax[gmax.shape[0] - 1]
@@ -273,7 +277,7 @@ def chain_reach(Lmax, gmax):
     return reach
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def params_from_cfg(table, cfg, cidx, gap_of, gmin, gmax, th, de, L, S):
     """Chain parameters (θ, δ, L per continuum segment; S per gap) from an (n, 3) configuration."""
     m = cidx.shape[0]
@@ -296,7 +300,7 @@ def params_from_cfg(table, cfg, cidx, gap_of, gmin, gmax, th, de, L, S):
         L[k] = _clip(cfg[i, 2], table[i, 1], table[i, 2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cfg_from_params(table, cidx, gap_of, gmin, gmax, th, de, L, S, cfg):
     """Write the (n, 3) configuration; a gap's length is shared out in proportion to each range."""
     for i in range(table.shape[0]):
@@ -314,7 +318,7 @@ def cfg_from_params(table, cidx, gap_of, gmin, gmax, th, de, L, S, cfg):
         cfg[i, 2] = L[k]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def bend_frame(R, ct, st, cd, sd):
     """R <- R · (eq. 2's rotation for cos θ, sin θ, cos δ, sin δ), in place (R: 3x3 axes as columns)."""
     v = 1.0 - ct
@@ -334,7 +338,7 @@ def bend_frame(R, ct, st, cd, sd):
         R[r, 2] = r0 * l02 + r1 * l12 + r2 * ct
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def to_local(R, zx, zy, zz):
     """Rᵀ z: a world direction in the frame R."""
     return (
@@ -344,7 +348,7 @@ def to_local(R, zx, zy, zz):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def chain_from_params(base, th, de, L, S, l, J, D, derive_last, zx, zy, zz, R):
     """Place the joint chain for the parameters; return the tip position (x, y, z).
 
@@ -387,7 +391,7 @@ def chain_from_params(base, th, de, L, S, l, J, D, derive_last, zx, zy, zz, R):
     return px, py, pz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def angles_from_chain(base, D, th, de, R):
     """θ, δ of every continuum segment from the chain's line directions (eqs. 6, 7, 13).
 

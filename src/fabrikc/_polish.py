@@ -27,7 +27,7 @@ _LAST_MARGIN = 1e-5
 _FD_STEP = 1e-7
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tip_x(x, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R):
     """Tip position and last bend θ for variables x: forward kinematics (eqs. 1–3).
 
@@ -87,7 +87,7 @@ def _tip_x(x, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R):
     return px, py, pz, t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _project(x, nb, bmax, lo, hi):
     """Project the variables into the limits: a disc per bending vector, [lo, hi] for the rest."""
     for k in range(nb):
@@ -101,7 +101,7 @@ def _project(x, nb, bmax, lo, hi):
         x[j] = _clip(x[j], lo[j], hi[j])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _damped_step(jac, e, rows, nx, lam_rel, dx, work):
     """dx = -Jᵀ (J Jᵀ + λ I)⁻¹ e (rows ≤ nx) or -(JᵀJ + λ I)⁻¹ Jᵀ e; λ = lam_rel·trace/k."""
     dual = rows <= nx
@@ -161,7 +161,7 @@ def _damped_step(jac, e, rows, nx, lam_rel, dx, work):
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _step(jac, r, rows, nx, mu, x, xt, dx, work):
     """xt = x + the damped least-squares step for the first ``rows`` residuals."""
     if not _damped_step(jac, r, rows, nx, mu, dx, work):
@@ -171,7 +171,7 @@ def _step(jac, r, rows, nx, mu, x, xt, dx, work):
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def variables(nb, Lmin, Lmax, gmin, gmax):
     """Layout of the variables: (ext_pos, var_pos, nx, scale).
 
@@ -193,7 +193,7 @@ def variables(nb, Lmin, Lmax, gmin, gmax):
     return ext_pos, var_pos, nx, max(chain_reach(Lmax, gmax), 1e-300)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def length_bounds(nx, ext_pos, var_pos, Lmin, Lmax, gmin, gmax, scale):
     """Per variable (lo, hi) in variable units: the length ranges; ±inf for bending components."""
     lo = np.full(nx, -np.inf)
@@ -209,7 +209,7 @@ def length_bounds(nx, ext_pos, var_pos, Lmin, Lmax, gmin, gmax, scale):
     return lo, hi
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def pack(x, nb, ext_pos, var_pos, th, de, L, S, scale):
     """(θ, δ, L, S) -> variables x."""
     for k in range(nb):
@@ -223,7 +223,7 @@ def pack(x, nb, ext_pos, var_pos, th, de, L, S, scale):
             x[var_pos[g]] = S[g] / scale
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def unpack(x, nb, ext_pos, var_pos, th, de, L, S, scale):
     """Variables x -> (θ, δ, L, S); δ is kept where θ = 0."""
     for k in range(nb):
@@ -239,7 +239,7 @@ def unpack(x, nb, ext_pos, var_pos, th, de, L, S, scale):
             S[g] = x[var_pos[g]] * scale
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, max_steps, l, J, D, R):
     """Damped Gauss–Newton on the tip position from (θ, δ, L, S); returns (error, steps).
 

@@ -43,7 +43,7 @@ _DLS_RESTART = 2
 _DLS_ITER = 100
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D):
     """Forward reaching phase (Section III, eqs. 5, 7, 3, 9, 10; Fig. 3b–f).
 
@@ -134,7 +134,7 @@ def forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, 
             S[0] = _clip(a, gmin[0], gmax[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def backward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D):
     """Backward reaching phase (Section III, eqs. 4, 7, 3, 11, 12; Fig. 3g–i).
 
@@ -224,14 +224,14 @@ def backward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax,
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _lcg(state):
     """One step of a 64-bit LCG (wrapping int64); returns (state, uniform in [0, 1))."""
     state = state * 6364136223846793005 + 1442695040888963407
     return state, ((state >> 11) & 0x1FFFFFFFFFFFFF) / 9007199254740992.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _seed_start(restart, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S):
     """A deterministic, diverse start inside the limits for restart number ``restart``."""
     state = np.int64(0x5DEECE66D) + np.int64(restart) * np.int64(0x9E3779B97F4A7C15 >> 1)
@@ -250,7 +250,7 @@ def _seed_start(restart, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S):
         S[g] = gmin[g] + u * (gmax[g] - gmin[g])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _copy_chain(D, L, S, to_D, to_L, to_S):
     """Keep a chain state (directions, lengths, gaps)."""
     to_D[:, :] = D
@@ -258,7 +258,7 @@ def _copy_chain(D, L, S, to_D, to_L, to_S):
     to_S[:] = S
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _load_chain(base, D, L, S, th, de, to_L, to_S, R):
     """Parameters (θ, δ, L, S) of a kept chain state, for the Gauss–Newton finish."""
     angles_from_chain(base, D, th, de, R)
@@ -266,7 +266,7 @@ def _load_chain(base, D, L, S, th, de, to_L, to_S, R):
     to_S[:] = S
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _snapshot(trace, row, base, J, D, l, L, S):
     """Record the joint chain in trace[row]: [J (3m), D (3(m+1)), l (m), L (m), S (m+1)]."""
     m = l.shape[0]
@@ -290,7 +290,7 @@ def _snapshot(trace, row, base, J, D, l, L, S):
         o += 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist, switch_frac, trace):
     """Solve one target. Returns (cfg (n, 3), info) with info =
     [iterations, chain position error, restarts, polish steps, history length].
