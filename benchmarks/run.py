@@ -185,7 +185,7 @@ def bench_random(n, n_timed, rng, report):
         for with_dir in (True, False):
             D = Z if with_dir else None
             key = f"{name}/{'pose' if with_dir else 'position'}"
-            entry = {"targets": n, "methods": success_table(robot, P, D)}
+            entry = {"targets": n, "methods": success_table(robot, P, D, methods=("fabrikc", "paper", "dls"))}
             # single-call timing of every method on the same subset, side by side
             timed = {}
             for method in METHODS:
@@ -370,16 +370,25 @@ def write_markdown(res: dict, path: Path) -> None:
              "Success is verified by an independent numpy forward kinematics written from eqs. (1)–(2): "
              "tip within 1e-3 robot units, direction within 0.01°, every θ and length inside its limits.\n")
     L.append("## Random reachable targets (forward kinematics of random configurations inside the limits)\n")
-    L.append("| set | targets | FABRIKc success | paper success | FABRIKc it mean / p99 | paper it mean / p99 | batch µs/solve FABRIKc |")
-    L.append("|---|---|---|---|---|---|---|")
+    L.append("Batch columns: wall time of `solve_batch` over all the set's targets on both cores, per target (a mean, "
+             "tails included); the DLS column is the same batch with `method=\"dls\"` and, in brackets, its ratio to FABRIKc: "
+             "the two kernels compared without the Python call around them.\n")
+    L.append("| set | targets | FABRIKc success | paper success | DLS success | FABRIKc it mean / p99 | paper it mean / p99 "
+             "| batch µs/solve FABRIKc | batch µs/solve DLS (ratio) |")
+    L.append("|---|---|---|---|---|---|---|---|---|")
     for key, e in res["random"].items():
         f, p = e["methods"]["fabrikc"], e["methods"]["paper"]
+        d = e["methods"].get("dls")
         if "batch_us_per_solve" in f:
             batch = fmt(f["batch_us_per_solve"], 2)
+            batch_dls = f"{fmt(d['batch_us_per_solve'], 2)} ({d['batch_us_per_solve'] / f['batch_us_per_solve']:.2f}×)"
         else:
             batch = f"– (one robot per target; per call: median {fmt(f['per_call_us']['median'])}, p99 {fmt(f['per_call_us']['p99'])})"
-        L.append(f"| {key} | {e['targets']} | {f['success']:.4f} | {p['success']:.4f} | {f['iterations']['mean']:.1f} / {f['iterations']['p99']:.0f} | "
-                 f"{p['iterations']['mean']:.1f} / {p['iterations']['p99']:.0f} | {batch} |")
+            batch_dls = "–"
+        dls_success = f"{d['success']:.4f}" if d else "–"
+        L.append(f"| {key} | {e['targets']} | {f['success']:.4f} | {p['success']:.4f} | {dls_success} | "
+                 f"{f['iterations']['mean']:.1f} / {f['iterations']['p99']:.0f} | "
+                 f"{p['iterations']['mean']:.1f} / {p['iterations']['p99']:.0f} | {batch} | {batch_dls} |")
     L.append("\n### One call at a time, every method on the same targets\n")
     L.append("| set | method | success | median µs | mean µs | p99 µs | median it | ratio of medians to FABRIKc |")
     L.append("|---|---|---|---|---|---|---|---|")
@@ -440,6 +449,13 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="small sets (a smoke run, about a minute)")
     parser.add_argument("--out", help="folder for BENCHMARKS.md and results.json (default: the checkout's root and benchmarks/)")
     args = parser.parse_args(argv)
+    md = Path(args.out) / "BENCHMARKS.md" if args.out else ROOT / "BENCHMARKS.md"
+    js = Path(args.out) / "results.json" if args.out else Path(__file__).resolve().parent / "results.json"
+    try:  # before a minute of measuring, not after
+        md.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"fabrikc bench: --out {args.out}: cannot make the folder: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     n, n_timed, n_scipy, n_batch = (500, 200, 20, 20000) if args.quick else (10000, 2000, 200, 200000)
     rng = np.random.default_rng(20261212)
     say = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
@@ -451,8 +467,6 @@ def main(argv=None) -> int:
     results["scipy"] = bench_scipy(n_scipy, rng, say)
     results["batch"] = bench_batch(n_batch, say)
     results["cli"] = bench_cli(say)
-    md = Path(args.out) / "BENCHMARKS.md" if args.out else ROOT / "BENCHMARKS.md"
-    js = Path(args.out) / "results.json" if args.out else Path(__file__).resolve().parent / "results.json"
     js.write_text(json.dumps(results, indent=1))
     write_markdown(results, md)
     say(f"wrote {md} and {js}")

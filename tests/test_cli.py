@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import math
 
 import numpy as np
@@ -136,15 +137,26 @@ def test_parser_lists_the_commands():
 
 
 def test_bench_quick_writes_markdown_and_json(tmp_path, capsys):
-    code = main(["bench", "--quick", "--out", str(tmp_path)])
+    out_dir = tmp_path / "new" / "folder"  # made by the bench
+    code = main(["bench", "--quick", "--out", str(out_dir)])
     capsys.readouterr()
     assert code == 0
-    results = json.loads((tmp_path / "results.json").read_text())
+    results = json.loads((out_dir / "results.json").read_text())
     assert results["quick"] is True
     assert set(results) >= {"machine", "fig5", "table4", "random", "crvis", "scipy", "batch", "cli"}
     assert results["random"]["case1/pose"]["methods"]["fabrikc"]["success"] >= 0.99
-    text = (tmp_path / "BENCHMARKS.md").read_text()
+    text = (out_dir / "BENCHMARKS.md").read_text()
     assert "Table IV" in text and "solves/s" in text and results["machine"]["numba"] in text
+    assert results["random"]["case1/pose"]["methods"]["dls"]["batch_us_per_solve"] > 0.0
+
+
+def test_bench_out_that_is_a_file_is_refused_before_measuring(tmp_path, capsys):
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("x")
+    code = main(["bench", "--quick", "--out", str(blocker / "sub")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert re.fullmatch(rf"fabrikc bench: --out {re.escape(str(blocker / 'sub'))}: cannot make the folder: .+\n", err)
 
 
 @pytest.mark.parametrize("method", ["jacobian", "dls", "fabrikc", "paper"])
