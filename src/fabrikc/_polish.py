@@ -25,6 +25,12 @@ _LINK_AT_CAP = 0.5 * math.tan(0.5 * LINK_CAP) / (0.5 * LINK_CAP)
 # The last bend is steered to stay this far (rad) inside its limit when the limit is active.
 _LAST_MARGIN = 1e-5
 _FD_STEP = 1e-7
+# Stagnation: every _WINDOW steps the error must have fallen below _RHO times its
+# value at the window's start, or the attempt is given up (a Gauss–Newton run that
+# is going to reach the tolerance does so in a few steps; one stuck in a local
+# minimum on the limits would otherwise spend its whole step budget there).
+_WINDOW = 8
+_RHO = 0.5
 
 
 @njit(cache=True, error_model="numpy")
@@ -285,6 +291,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
     if nx > 0:
         mu = 1e-4
         fresh = False
+        window_err = err
         while steps < max_steps and err > tol:
             steps += 1
             if not fresh:
@@ -389,6 +396,10 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                 fresh = False  # a refused step: measure the Jacobian anew
                 if mu > 1e6:
                     break
+            if steps % _WINDOW == 0:
+                if err > _RHO * window_err:
+                    break
+                window_err = err
     # Back to (θ, δ, L, S) and the joint chain of the best point.
     unpack(x, nb, ext_pos, var_pos, th, de, L, S, scale)
     chain_from_params(base, th, de, L, S, l, J, D, has_dir, zx, zy, zz, R)

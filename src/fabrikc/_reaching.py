@@ -39,7 +39,7 @@ _POLISH_STEPS = 60
 # Restarts that first pull bends pinned on their limits inwards (by 4%·q·restart).
 _PULL_RESTARTS = 4
 # At this restart, damped least squares (the dls baseline, at most _DLS_ITER iterations) is tried.
-_DLS_RESTART = 2
+_DLS_RESTART = 1
 _DLS_ITER = 100
 
 
