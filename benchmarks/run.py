@@ -85,21 +85,26 @@ def stats(values) -> dict:
     return {"median": float(np.median(a)), "mean": float(a.mean()), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
 
 
-def per_call(robot, positions, directions, method, max_iter=1000):
-    """Solve one by one with fabrikc.solve: (configs, iterations, seconds per call)."""
+def per_call(robot, positions, directions, methods, max_iter=1000):
+    """Solve one by one with fabrikc.solve, the methods taking turns on each target
+    (so that a noisy spell of the machine falls on all of them alike).
+
+    Returns {method: (configs, iterations, seconds per call)}.
+    """
     n = len(positions)
-    cfgs = np.empty((n, robot.n_segments, 3))
-    its = np.empty(n)
-    secs = np.empty(n)
-    fabrikc.solve(robot, positions[0], None if directions is None else directions[0], method=method)  # warm
+    out = {m: (np.empty((n, robot.n_segments, 3)), np.empty(n), np.empty(n)) for m in methods}
+    for method in methods:  # warm
+        fabrikc.solve(robot, positions[0], None if directions is None else directions[0], method=method)
     for i in range(n):
         d = None if directions is None else directions[i]
-        t0 = time.perf_counter()
-        res = fabrikc.solve(robot, positions[i], d, method=method, max_iter=max_iter)
-        secs[i] = time.perf_counter() - t0
-        cfgs[i] = res.configuration.as_array()
-        its[i] = res.iterations
-    return cfgs, its, secs
+        for method in methods:
+            cfgs, its, secs = out[method]
+            t0 = time.perf_counter()
+            res = fabrikc.solve(robot, positions[i], d, method=method, max_iter=max_iter)
+            secs[i] = time.perf_counter() - t0
+            cfgs[i] = res.configuration.as_array()
+            its[i] = res.iterations
+    return out
 
 
 def scipy_solve(robot, positions, directions):
@@ -188,8 +193,9 @@ def bench_random(n, n_timed, rng, report):
             entry = {"targets": n, "methods": success_table(robot, P, D, methods=("fabrikc", "paper", "dls"))}
             # single-call timing of every method on the same subset, side by side
             timed = {}
+            calls = per_call(robot, P[:n_timed], None if D is None else D[:n_timed], METHODS)
             for method in METHODS:
-                cfgs, its, secs = per_call(robot, P[:n_timed], None if D is None else D[:n_timed], method)
+                cfgs, its, secs = calls[method]
                 ok = verified(robot, cfgs, P[:n_timed], None if D is None else D[:n_timed])
                 timed[method] = {"success": float(ok.mean()), "us": stats(1e6 * secs), "iterations": stats(its)}
             entry["per_call"] = {"targets": n_timed, **timed}
@@ -229,7 +235,7 @@ def bench_scipy(n, rng, report):
     P, Z = reachable(robot, n, rng)
     cfgs, secs = scipy_solve(robot, P, Z)
     ok = verified(robot, cfgs, P, Z)
-    fcfg, fits, fsecs = per_call(robot, P, Z, "fabrikc")
+    fcfg, fits, fsecs = per_call(robot, P, Z, ("fabrikc",))["fabrikc"]
     fok = verified(robot, fcfg, P, Z)
     out = {
         "targets": n,
@@ -284,8 +290,9 @@ def bench_table4(report):
     robot = fabrikc.load_robot(EXAMPLES / "case2.toml")
     P, Z = inspection_targets()
     out = {"targets": len(P), "center": [0.0, 0.0, 200.0], "viewing_distance": 30.0}
+    calls = per_call(robot, P, Z, METHODS, max_iter=2000)
     for method in METHODS:
-        cfgs, its, secs = per_call(robot, P, Z, method, max_iter=2000)
+        cfgs, its, secs = calls[method]
         ok = verified(robot, cfgs, P, Z)
         out[method] = {
             "success": float(ok.mean()),
@@ -309,7 +316,7 @@ def bench_crvis(n, report):
         data = np.loadtxt(CRVIS / f"{stem}.csv", delimiter=",", skiprows=1)[:n]
         P, Z = data[:, :3], data[:, 3:]
         entry = {"targets": len(P), "methods": success_table(robot, P, Z)}
-        cfgs, its, secs = per_call(robot, P[:1000], Z[:1000], "fabrikc")
+        cfgs, its, secs = per_call(robot, P[:1000], Z[:1000], ("fabrikc",))["fabrikc"]
         entry["per_call_fabrikc_us"] = stats(1e6 * secs)
         out[stem] = entry
         report(f"{stem}: fabrikc {entry['methods']['fabrikc']['success']:.4f}, paper {entry['methods']['paper']['success']:.4f}")
@@ -365,7 +372,7 @@ def write_markdown(res: dict, path: Path) -> None:
     L.append("# Benchmarks\n")
     L.append(f"Written by `fabrikc bench` on {m['date']}: {m['cpu']}, {m['cores']} cores, {m['platform']}; "
              f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}, scipy {m['scipy']}, fabrikc {m['fabrikc']}. "
-             "All methods were measured side by side in one run; times are wall-clock per call of the Python API "
+             "All methods were measured side by side in one run, taking turns target by target; times are wall-clock per call of the Python API "
              "(`fabrikc.solve`) unless marked batch. The machine is shared and noisy: read medians. "
              "Success is verified by an independent numpy forward kinematics written from eqs. (1)–(2): "
              "tip within 1e-3 robot units, direction within 0.01°, every θ and length inside its limits.\n")
