@@ -429,10 +429,30 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
             if e2 < best_err:
                 best_err = e2
                 _copy_chain(D, L, S, best_D, best_L, best_S)
-            # A shape pinned on a bending limit is often a limit-made local minimum
-            # while a solution lies inside: pull the pinned bends inwards and let
-            # Gauss–Newton look from there.
+            # Stalled and not finished: the reaching phases have run into a limit-made
+            # local minimum (bends pinned on their limits, often a feed at its end).
             restarts += 1
+            if restarts == _DLS_RESTART:
+                # First escape: damped least squares on the full pose from the caller's
+                # start, then the Gauss–Newton finish (exact direction) from its answer.
+                # Shapes with several bends close to their limits, and position targets
+                # near a feed's base, defeat the reaching phases from every start.
+                cfg_d, info_d = baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, _DLS_ITER, METHOD_DLS, np.empty(0))
+                it += int(info_d[0])
+                params_from_cfg(table, cfg_d, cidx, gap_of, gmin, gmax, th, de, L, S)
+                for k in range(m):
+                    th[k] = min(th[k], bmax[k])
+                e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
+                it += steps
+                polish_steps += steps
+                if e2 < best_err:
+                    best_err = e2
+                    _copy_chain(D, L, S, best_D, best_L, best_S)
+                if e2 <= tol:
+                    err = e2
+                    break
+            # Then, since a solution often lies just inside the limits, pull the pinned
+            # bends inwards and let Gauss–Newton look from there.
             done = False
             for q in range(4 if restarts <= _PULL_RESTARTS else 0):
                 _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
@@ -455,24 +475,6 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                     break
             if done:
                 break
-            if restarts == _DLS_RESTART:
-                # Shapes with several bends close to their limits can defeat the reaching
-                # phases from every start; damped least squares on the full pose from the
-                # caller's start, then the finish above (exact direction), gets most of them.
-                cfg_d, info_d = baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, _DLS_ITER, METHOD_DLS, np.empty(0))
-                it += int(info_d[0])
-                params_from_cfg(table, cfg_d, cidx, gap_of, gmin, gmax, th, de, L, S)
-                for k in range(m):
-                    th[k] = min(th[k], bmax[k])
-                e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
-                it += steps
-                polish_steps += steps
-                if e2 < best_err:
-                    best_err = e2
-                    _copy_chain(D, L, S, best_D, best_L, best_S)
-                if e2 <= tol:
-                    err = e2
-                    break
             # ... and otherwise restart from a seeded start inside the limits.
             _seed_start(restarts, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S)
             px, py, pz = chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
