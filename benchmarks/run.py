@@ -156,20 +156,30 @@ def scipy_solve(robot, positions, directions):
     return out, secs
 
 
-def success_table(robot, positions, directions, methods=("fabrikc", "paper")):
-    """Batch-solve every target per method; verified success, iterations, wall time per solve."""
+def success_table(robot, positions, directions, methods=("fabrikc", "paper"), runs=5):
+    """Batch-solve every target per method; verified success, iterations, wall time per solve.
+
+    The methods take turns, ``runs`` rounds, and the median wall time is kept: a batch
+    of 10,000 takes tens of ms, and a noisy spell of the machine can double one run.
+    """
+    walls = {m: [] for m in methods}
+    last = {}
+    for method in methods:  # warm
+        fabrikc.solve_batch(robot, positions[:4], None if directions is None else directions[:4], method=method)
+    for _ in range(runs):
+        for method in methods:
+            t0 = time.perf_counter()
+            last[method] = fabrikc.solve_batch(robot, positions, directions, method=method)
+            walls[method].append(time.perf_counter() - t0)
     rows = {}
     for method in methods:
-        fabrikc.solve_batch(robot, positions[:4], None if directions is None else directions[:4], method=method)
-        t0 = time.perf_counter()
-        b = fabrikc.solve_batch(robot, positions, directions, method=method)
-        wall = time.perf_counter() - t0
+        b = last[method]
         ok = verified(robot, b.configurations, positions, directions)
         rows[method] = {
             "success": float(ok.mean()),
             "claimed_but_unverified": int((b.converged & ~ok).sum()),
             "iterations": stats(b.iterations),
-            "batch_us_per_solve": 1e6 * wall / len(positions),
+            "batch_us_per_solve": 1e6 * statistics.median(walls[method]) / len(positions),
         }
     return rows
 
@@ -377,7 +387,7 @@ def write_markdown(res: dict, path: Path) -> None:
              "Success is verified by an independent numpy forward kinematics written from eqs. (1)–(2): "
              "tip within 1e-3 robot units, direction within 0.01°, every θ and length inside its limits.\n")
     L.append("## Random reachable targets (forward kinematics of random configurations inside the limits)\n")
-    L.append("Batch columns: wall time of `solve_batch` over all the set's targets on both cores, per target (a mean, "
+    L.append("Batch columns: wall time of `solve_batch` over all the set's targets on both cores (methods taking turns, median of 5 runs), per target (a mean, "
              "tails included); the DLS column is the same batch with `method=\"dls\"` and, in brackets, its ratio to FABRIKc: "
              "the two kernels compared without the Python call around them.\n")
     L.append("| set | targets | FABRIKc success | paper success | DLS success | FABRIKc it mean / p99 | paper it mean / p99 "
