@@ -85,26 +85,29 @@ def stats(values) -> dict:
     return {"median": float(np.median(a)), "mean": float(a.mean()), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
 
 
-def per_call(robot, positions, directions, methods, max_iter=1000):
+def per_call(robot, positions, directions, methods, max_iter=1000, rounds=1):
     """Solve one by one with fabrikc.solve, the methods taking turns on each target
     (so that a noisy spell of the machine falls on all of them alike).
 
-    Returns {method: (configs, iterations, seconds per call)}.
+    With ``rounds`` > 1 every target is solved that many times, in rounds over the
+    whole set, and its time is the median of its rounds (a spell that slows one
+    round does not count). Returns {method: (configs, iterations, seconds per call)}.
     """
     n = len(positions)
-    out = {m: (np.empty((n, robot.n_segments, 3)), np.empty(n), np.empty(n)) for m in methods}
+    out = {m: (np.empty((n, robot.n_segments, 3)), np.empty(n), np.empty((rounds, n))) for m in methods}
     for method in methods:  # warm
         fabrikc.solve(robot, positions[0], None if directions is None else directions[0], method=method)
-    for i in range(n):
-        d = None if directions is None else directions[i]
-        for method in methods:
-            cfgs, its, secs = out[method]
-            t0 = time.perf_counter()
-            res = fabrikc.solve(robot, positions[i], d, method=method, max_iter=max_iter)
-            secs[i] = time.perf_counter() - t0
-            cfgs[i] = res.configuration.as_array()
-            its[i] = res.iterations
-    return out
+    for k in range(rounds):
+        for i in range(n):
+            d = None if directions is None else directions[i]
+            for method in methods:
+                cfgs, its, secs = out[method]
+                t0 = time.perf_counter()
+                res = fabrikc.solve(robot, positions[i], d, method=method, max_iter=max_iter)
+                secs[k, i] = time.perf_counter() - t0
+                cfgs[i] = res.configuration.as_array()
+                its[i] = res.iterations
+    return {m: (cfgs, its, np.median(secs, axis=0)) for m, (cfgs, its, secs) in out.items()}
 
 
 def scipy_solve(robot, positions, directions):
@@ -203,7 +206,7 @@ def bench_random(n, n_timed, rng, report):
             entry = {"targets": n, "methods": success_table(robot, P, D, methods=("fabrikc", "paper", "dls"))}
             # single-call timing of every method on the same subset, side by side
             timed = {}
-            calls = per_call(robot, P[:n_timed], None if D is None else D[:n_timed], METHODS)
+            calls = per_call(robot, P[:n_timed], None if D is None else D[:n_timed], METHODS, rounds=3)
             for method in METHODS:
                 cfgs, its, secs = calls[method]
                 ok = verified(robot, cfgs, P[:n_timed], None if D is None else D[:n_timed])
@@ -407,6 +410,8 @@ def write_markdown(res: dict, path: Path) -> None:
                  f"{f['iterations']['mean']:.1f} / {f['iterations']['p99']:.0f} | "
                  f"{p['iterations']['mean']:.1f} / {p['iterations']['p99']:.0f} | {batch} | {batch_dls} |")
     L.append("\n### One call at a time, every method on the same targets\n")
+    L.append("Each target is solved by every method in turn, in three rounds over the set; a target's time is the "
+             "median of its three rounds, and the table gives the median, mean and p99 of those over the targets.\n")
     L.append("| set | method | success | median µs | mean µs | p99 µs | median it | ratio of medians to FABRIKc |")
     L.append("|---|---|---|---|---|---|---|---|")
     for key, e in res["random"].items():
