@@ -31,8 +31,10 @@ from ._kernels import (
 
 
 # Stall detection: every _WINDOW iterations of one run, the error must have
-# fallen below _RHO times its value at the window's start.
-_WINDOW = 8
+# fallen below _RHO times its value at the window's start. (Reaching beyond a few
+# iterations only happens while the error is above the Gauss–Newton switch, i.e.
+# when the phases are caught on the limits: a short window costs nothing else.)
+_WINDOW = 4
 _RHO = 0.5
 # Damped Gauss–Newton finish: at most this many steps per attempt.
 _POLISH_STEPS = 60
