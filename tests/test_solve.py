@@ -174,7 +174,37 @@ def test_one_compiled_version_serves_every_call(case1, case2):
     # nor do integer or float32 targets, an integer tolerance or a numpy integer bound
     fabrikc.solve(case1, np.array([30, 20, 90]), np.array([0, 0, 1]), tol=1, max_iter=np.int64(50))
     fabrikc.solve(case1, p.astype(np.float32), tuple(z), method="dls")
+    # nor does a warm start from a previous result (the control-loop pattern)
+    first = fabrikc.solve(case1, p, z)
+    fabrikc.solve(case1, p + 0.5, z, initial=first.configuration)
     assert len(solve_packed.signatures) == 1
+
+
+def test_every_form_of_a_start_gives_the_same_solve(case1):
+    # a result's configuration, a Configuration, an (n, 3) array and the JSON list are one start
+    rng = np.random.default_rng(61)
+    p, z = _fk_tip(case1, fabrikc.random_configuration(case1, rng).as_array())
+    prev = fabrikc.solve(case1, p + np.array([2.0, -1.0, 1.5]), z).configuration
+    arr = prev.as_array()
+    forms = (prev, fabrikc.Configuration.from_array(case1, arr), arr, prev.to_list())
+    outs = [fabrikc.solve(case1, p, z, initial=f) for f in forms]
+    assert outs[0].converged
+    for other in outs[1:]:
+        np.testing.assert_array_equal(other.configuration.as_array(), outs[0].configuration.as_array())
+        assert other.iterations == outs[0].iterations
+
+
+def test_configuration_values_are_one_read_only_copy(case1):
+    src = np.array([[0.1, 0.2, 50.0], [0.3, -0.4, 40.0], [0.5, 0.6, 30.0]])
+    cfg = fabrikc.Configuration.from_array(case1, src)
+    src[0, 0] = 9.0  # the caller's array is copied, not aliased
+    assert cfg.theta[0] == 0.1
+    for values in (cfg.theta, cfg.delta, cfg.length):
+        with pytest.raises(ValueError):
+            values[0] = 1.0
+    out = cfg.as_array()
+    out[0, 0] = 7.0  # as_array gives a new array
+    assert cfg.theta[0] == 0.1 and cfg.as_array()[0, 0] == 0.1
 
 
 def test_configuration_within_limits_agrees_with_the_solver(case2):

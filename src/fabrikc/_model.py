@@ -249,26 +249,37 @@ class Configuration:
 
     def __post_init__(self) -> None:
         n = self.robot.n_segments
-        for name in ("theta", "delta", "length"):
-            arr = np.array(getattr(self, name), dtype=float)
+        names = ("theta", "delta", "length")
+        rows = np.empty((n, 3))
+        for col, name in enumerate(names):
+            arr = np.asarray(getattr(self, name), dtype=float)
             if arr.shape != (n,):
                 raise InputError(
                     f"expected shape ({n},) for the robot's {n} segments, got {arr.shape}",
                     location=f"configuration.{name}",
                 )
-            if not np.all(np.isfinite(arr)):
-                raise InputError("values must be finite", location=f"configuration.{name}")
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
+            rows[:, col] = arr
+        finite = np.isfinite(rows).all(axis=0)  # one check for the three columns
+        if not finite.all():
+            bad = names[int(np.argmin(finite))]
+            raise InputError("values must be finite", location=f"configuration.{bad}")
+        self._set_rows(rows)
+
+    def _set_rows(self, rows: np.ndarray) -> None:
+        # One read-only (n, 3) C array holds the values; theta, delta, length are its
+        # columns. The solver takes it as a start without another copy or check.
+        rows.setflags(write=False)
+        object.__setattr__(self, "_rows", rows)
+        object.__setattr__(self, "theta", rows[:, 0])
+        object.__setattr__(self, "delta", rows[:, 1])
+        object.__setattr__(self, "length", rows[:, 2])
 
     @classmethod
     def _trusted(cls, robot: Robot, cfg: np.ndarray) -> "Configuration":
-        """Wrap a fresh (n, 3) kernel output without re-validating it (internal)."""
+        """Wrap a fresh (n, 3) C-contiguous kernel output without re-validating it (internal)."""
         self = object.__new__(cls)
         object.__setattr__(self, "robot", robot)
-        object.__setattr__(self, "theta", cfg[:, 0])
-        object.__setattr__(self, "delta", cfg[:, 1])
-        object.__setattr__(self, "length", cfg[:, 2])
+        self._set_rows(cfg)
         return self
 
     @classmethod
@@ -337,7 +348,7 @@ class Configuration:
 
     def as_array(self) -> np.ndarray:
         """An (n, 3) float array of rows ``[theta, delta, length]`` (a new array)."""
-        return np.column_stack((self.theta, self.delta, self.length))
+        return self._rows.copy()
 
     def to_list(self) -> list[dict[str, Any]]:
         """The JSON ``configuration`` list: one object per segment, in order."""

@@ -276,7 +276,14 @@ def _initial_array(robot: Robot, initial: Any) -> np.ndarray:
     """
     if initial is None:
         return robot.straight_array
-    arr = np.ascontiguousarray(_as_configuration(robot, initial).as_array())
+    if type(initial) is Configuration and initial.robot is robot:
+        return initial._rows  # fast path (a control loop's previous result): already checked, read-only
+    if type(initial) is np.ndarray and initial.dtype == np.float64 and initial.shape == (robot.n_segments, 3):
+        arr = initial.copy()  # fast path for an (n, 3) array: the same checks as Configuration's, cheaper
+        if np.isfinite(arr).all():
+            arr.setflags(write=False)
+            return arr
+    arr = _as_configuration(robot, initial).as_array()  # validates, with its error messages
     arr.setflags(write=False)
     return arr
 
