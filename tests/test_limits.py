@@ -184,3 +184,32 @@ def test_position_only_targets(case1, case2):
         for p in positions:
             result = fabrikc.solve(robot, p)
             assert result.converged and result.direction_error == 0.0
+
+
+@pytest.mark.parametrize(("distance", "feed"), [(100.0, 0.0), (200.0, 60.0), (250.0, 110.0), (400.0, 150.0)])
+def test_default_start_fits_the_feed_to_the_target_distance(case2, distance, feed):
+    # case 2: fixed lengths 40 + 20 + 60 + 20 = 140 mm, feed [0, 150]: the straight start is
+    # as long as the target is far from the base, within the feed's range
+    target = distance * np.array([0.6, 0.0, 0.8])
+    start = fabrikc.trace(case2, target, max_iter=1).snapshots[0]
+    assert start.phase == "start"
+    assert start.gaps[0] == pytest.approx(feed, abs=1e-12)
+    # a start the caller gives is used as it is
+    given_start = fabrikc.trace(case2, target, initial=case2.straight(), max_iter=1).snapshots[0]
+    assert given_start.gaps[0] == pytest.approx(75.0, abs=1e-12)
+
+
+def test_default_start_avoids_the_long_feed_basin(case2):
+    # A target near the base (feed almost retracted): from a mid-range feed the limited
+    # reaching phases ran the feed out to 150 mm with the bends pinned at 90° and needed
+    # the least-squares escape; the fitted default start solves it directly.
+    cfg = np.array([[0.0, 0.0, 0.35], [0.074, -1.264, 40.0], [0.0, 0.0, 20.0], [0.706, -1.264, 60.0], [0.0, 0.0, 20.0]])
+    p, _ = _fk(case2, cfg)
+    for batch in (False, True):
+        if batch:
+            b = fabrikc.solve_batch(case2, p[None])
+            converged, restarts, iterations = bool(b.converged[0]), int(b.restarts[0]), int(b.iterations[0])
+        else:
+            r = fabrikc.solve(case2, p)
+            converged, restarts, iterations = r.converged, r.restarts, r.iterations
+        assert converged and restarts == 0 and iterations <= 10

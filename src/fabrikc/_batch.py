@@ -95,7 +95,8 @@ def solve_batch(
         positions: (N, 3) target tip positions, robot units.
         directions: (N, 3) target tip directions (normalized here), or ``None``
             for position-only targets.
-        initial: One start configuration for every target (default straight).
+        initial: One start configuration for every target (default: as for
+            :func:`solve`, fitted to each target).
         tol, max_iter, method: As for :func:`solve`.
 
     Rows are independent: a row's result does not depend on the others, and is
@@ -118,7 +119,7 @@ def solve_batch(
             raise InputError(f"directions row {int(np.argmax(zero))}: must be non-zero")
         targets[:, 3:] = dirs / norms[:, None]
     init = _initial_array(robot, initial)
-    params = np.array((1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION))
+    params = np.array((1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if initial is None else 0.0))
     cfg = np.empty((n_targets, robot.n_segments, 3))
     info = np.empty((n_targets, N_INFO))
     if n_targets:

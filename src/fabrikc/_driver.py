@@ -17,13 +17,14 @@ from ._baselines import METHOD_DLS, METHOD_JACOBIAN, baseline_kernel
 from ._kernels import KIND_CONTINUUM, forward_frames
 from ._reaching import solve_kernel
 
-# params: [has_dir, tol, max_iter, method, switch_frac]
+# params: [has_dir, tol, max_iter, method, switch_frac, default_start]
 P_HAS_DIR = 0
 P_TOL = 1
 P_MAX_ITER = 2
 P_METHOD = 3
 P_SWITCH = 4
-N_PARAMS = 5
+P_DEFAULT_START = 5  # 1: init_cfg is the robot's straight start, to be fitted to the target
+N_PARAMS = 6
 
 # info: what a solve reports
 I_ITER = 0
@@ -76,9 +77,38 @@ def verify(table, base, cfg, target, has_dir, info):
 
 
 @njit(cache=True, error_model="numpy")
+def default_start(table, base, straight, target):
+    """The default start: straight, every variable length (feed, extensible segment,
+    straight range) at one common fraction of its range, chosen so that the straight
+    robot is as long as the target is far from the base origin (clipped to the ranges).
+
+    A start much longer than the target is far drives the limited reaching phases
+    into a wrong basin (the feed runs out to its end with the bends pinned on their
+    limits): on case 2 the mid-range start stalled on 2 % of position targets.
+    """
+    n = table.shape[0]
+    start = straight.copy()
+    lo = 0.0
+    span = 0.0
+    for i in range(n):
+        lo += table[i, 1]
+        span += table[i, 2] - table[i, 1]
+    if span > 0.0:
+        dx = target[0] - base[0, 3]
+        dy = target[1] - base[1, 3]
+        dz = target[2] - base[2, 3]
+        frac = min(max((math.sqrt(dx * dx + dy * dy + dz * dz) - lo) / span, 0.0), 1.0)
+        for i in range(n):
+            start[i, 2] = table[i, 1] + frac * (table[i, 2] - table[i, 1])
+    return start
+
+
+@njit(cache=True, error_model="numpy")
 def _solve_into(table, base, target, init_cfg, params, hist, cfg_out, info, trace):
     has_dir = params[P_HAS_DIR] != 0.0
     method = int(params[P_METHOD])
+    if params[P_DEFAULT_START] != 0.0:
+        init_cfg = default_start(table, base, init_cfg, target)
     if method == METHOD_JACOBIAN or method == METHOD_DLS:
         cfg, raw = baseline_kernel(
             table, base, target[:3], target[3:], has_dir, init_cfg, params[P_TOL], int(params[P_MAX_ITER]), method, hist
@@ -131,14 +161,15 @@ def checked_target(inputs, target):
 
 
 @njit(cache=True, error_model="numpy")
-def solve_packed(blob, init_cfg, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method):
+def solve_packed(blob, init_cfg, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method, default):
     """The per-call entry: scalars rather than a packed input array, and nothing
     returned but a status, since building, passing and above all returning arrays
     is what a call from Python costs.
 
     blob: (n+4, 5) = the 4x4 base frame (rows 0–3, columns 0–3) over the robot table;
     (x, y, z), (zx, zy, zz): target position and direction (floats); has_dir, max_iter,
-    method: ints; tol: float. The history is recorded as far as ``out`` has room.
+    method, default (1: init_cfg is the straight start, see ``default_start``): ints;
+    tol: float. The history is recorded as far as ``out`` has room.
     out: (N_INFO + 3n [+ max_iter + 1]) receives [info | cfg (n, 3) row-major | history].
     Returns 0, or a fault code of ``checked_target``.
     """
@@ -167,6 +198,7 @@ def solve_packed(blob, init_cfg, out, x, y, z, zx, zy, zz, has_dir, tol, max_ite
     inputs[6 + P_MAX_ITER] = max_iter
     inputs[6 + P_METHOD] = method
     inputs[6 + P_SWITCH] = SWITCH_FRACTION
+    inputs[6 + P_DEFAULT_START] = default
     target = np.empty(6)
     fault = checked_target(inputs, target)
     if fault != 0:

@@ -230,10 +230,13 @@ def _target_floats(position: npt.ArrayLike, direction: npt.ArrayLike | None) -> 
     return x, y, z, zx, zy, zz
 
 
-def _pack_inputs(position: npt.ArrayLike, direction: npt.ArrayLike | None, tol: float, max_iter: int, code: int) -> np.ndarray:
-    """The input array of ``trace_one``: [position, direction, has_dir, tol, max_iter, method, switch]."""
+def _pack_inputs(
+    position: npt.ArrayLike, direction: npt.ArrayLike | None, tol: float, max_iter: int, code: int, default_start: bool
+) -> np.ndarray:
+    """The input array of ``trace_one``: [position, direction, has_dir, tol, max_iter, method, switch, default_start]."""
     target = _target_floats(position, direction)
-    return np.array([*target, 0.0 if direction is None else 1.0, tol, max_iter, code, SWITCH_FRACTION], dtype=np.float64)
+    flags = [0.0 if direction is None else 1.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if default_start else 0.0]
+    return np.array([*target, *flags], dtype=np.float64)
 
 
 def _raise_input_fault(code: int, target: Sequence[float]) -> None:
@@ -321,7 +324,10 @@ def solve(
         position: Target tip position p*, shape (3,), robot units (world frame).
         direction: Target tip direction ẑ*, shape (3,), normalized here; ``None``
             leaves the tip direction free (position-only target).
-        initial: Start configuration (the robot's current pose); default straight.
+        initial: Start configuration (the robot's current pose). Default: straight,
+            its variable lengths (feeds, extensible segments) at one common fraction
+            of their ranges such that the straight robot is as long as the target is
+            far from the base (``default_start`` in ``_driver``).
         tol: Position tolerance ε, robot units (> 0).
         max_iter: Bound on reaching iterations plus Gauss–Newton steps (k_max).
         method: ``"fabrikc"`` (default) or ``"paper"``.
@@ -334,7 +340,8 @@ def solve(
     init = _initial_array(robot, initial)
     out = np.empty(N_INFO + 3 * robot.n_segments + (max_iter + 1 if history else 0))
     fault = solve_packed(
-        robot.kernel_blob, init, out, x, y, z, zx, zy, zz, 0 if direction is None else 1, float(tol), int(max_iter), code
+        robot.kernel_blob, init, out, x, y, z, zx, zy, zz,
+        0 if direction is None else 1, float(tol), int(max_iter), code, 1 if initial is None else 0,
     )
     if fault:
         _raise_input_fault(fault, target)

@@ -129,7 +129,7 @@ def trace(
         from ._errors import InputError
 
         raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
-    inputs = _pack_inputs(position, direction, tol, max_iter, code)
+    inputs = _pack_inputs(position, direction, tol, max_iter, code, initial is None)
     init = _initial_array(robot, initial)
     m = int(np.sum(robot.table[:, 0] == 0))
     width = 9 * m + 4

@@ -72,7 +72,7 @@ def _add_target_options(p: argparse.ArgumentParser, targets_help: str, max_iter:
     group.add_argument("--target", nargs=3, type=_finite_float, metavar=("X", "Y", "Z"), help="tip position")
     group.add_argument("--targets", metavar="FILE.csv", help=targets_help)
     p.add_argument("--direction", nargs=3, type=_finite_float, metavar=("DX", "DY", "DZ"), help="tip direction (omit: free)")
-    p.add_argument("--initial", metavar="CONFIG.json", help="start configuration (default: straight)")
+    p.add_argument("--initial", metavar="CONFIG.json", help="start configuration (default: straight, its variable lengths fitted to the target's distance)")
     p.add_argument("--tol", type=_positive_float, default=DEFAULT_TOL, help=f"position tolerance (default {DEFAULT_TOL})")
     p.add_argument("--max-iter", type=_count, default=max_iter, help=f"iteration bound (default {max_iter})")
     p.add_argument("--method", choices=methods, default="fabrikc", help="solver (default fabrikc)")
