@@ -43,6 +43,21 @@ def test_solve_batch_deterministic_and_inputs_untouched(case2):
     np.testing.assert_array_equal(directions, before[1])
 
 
+def test_batch_result_is_read_only_and_its_configurations_match(case2):
+    positions, directions = fabrikc.random_targets(case2, 20, np.random.default_rng(34))
+    b = fabrikc.solve_batch(case2, positions, directions)
+    for name in ("converged", "iterations", "position_error", "direction_error", "within_limits", "restarts",
+                 "configurations", "tip_positions", "tip_directions"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(b, name).flat[0] = 0
+    for i in (0, 7, 19):
+        cfg = b.configuration(i)
+        np.testing.assert_array_equal(cfg.as_array(), b.configurations[i])
+        obj = b.to_dict(i)
+        assert obj["configuration"] == cfg.to_list()
+        assert [seg["length"] for seg in obj["configuration"]] == b.configurations[i, :, 2].tolist()
+
+
 def test_solve_batch_bad_input(case1):
     with pytest.raises(InputError, match=r"^positions must have shape \(N, 3\), got \(4,\)$"):
         fabrikc.solve_batch(case1, np.zeros(4))

@@ -39,6 +39,8 @@ class BatchResult:
         restarts: (N,) int.
         configurations: (N, n, 3) float, rows ``[theta, delta, length]`` per segment.
         tip_positions, tip_directions: (N, 3) float.
+
+    The arrays are read-only (copy one to change it).
     """
 
     robot: Robot
@@ -58,7 +60,10 @@ class BatchResult:
 
     def configuration(self, i: int) -> Configuration:
         """The configuration of target ``i``."""
-        return Configuration.from_array(self.robot, self.configurations[i])
+        rows = self.configurations[i]
+        if not rows.flags.writeable and rows.flags.c_contiguous:  # as solve_batch made it: no copy, no re-check
+            return Configuration._trusted(self.robot, rows)
+        return Configuration.from_array(self.robot, rows)
 
     def to_dict(self, i: int) -> dict[str, Any]:
         """Target ``i`` as the CLI's JSON solution object."""
@@ -127,16 +132,17 @@ def solve_batch(
     pos_err = info[:, I_POS_ERR].copy()
     dir_err = info[:, I_DIR_ERR].copy()
     limits = info[:, I_LIMITS_OK] != 0.0
-    return BatchResult(
-        robot=robot,
-        converged=(pos_err <= tol) & (dir_err <= DIRECTION_TOL) & limits,
-        iterations=info[:, I_ITER].astype(np.int64),
-        position_error=pos_err,
-        direction_error=dir_err,
-        within_limits=limits,
-        restarts=info[:, I_RESTARTS].astype(np.int64),
-        configurations=cfg,
-        tip_positions=info[:, I_TIP : I_TIP + 3].copy(),
-        tip_directions=info[:, I_TIP + 3 : I_TIP + 6].copy(),
-        method=method,
-    )
+    arrays = {
+        "converged": (pos_err <= tol) & (dir_err <= DIRECTION_TOL) & limits,
+        "iterations": info[:, I_ITER].astype(np.int64),
+        "position_error": pos_err,
+        "direction_error": dir_err,
+        "within_limits": limits,
+        "restarts": info[:, I_RESTARTS].astype(np.int64),
+        "configurations": cfg,
+        "tip_positions": info[:, I_TIP : I_TIP + 3].copy(),
+        "tip_directions": info[:, I_TIP + 3 : I_TIP + 6].copy(),
+    }
+    for arr in arrays.values():
+        arr.setflags(write=False)  # a result, read-only like SolveResult's
+    return BatchResult(robot=robot, method=method, **arrays)

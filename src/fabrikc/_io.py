@@ -131,7 +131,14 @@ def _parse_row(row: list[str], header: tuple[str, ...], rowno: int, source: str)
         raise InputError(
             f"expected {len(header)} columns ({','.join(header)}), got {len(row)}", source=source, location=f"row {rowno}"
         )
-    values = []
+    try:  # fast path: every cell a finite number and the direction non-zero
+        values = [float(cell) for cell in row]
+    except ValueError:
+        values = []
+    if values and all(map(math.isfinite, values)):
+        if len(values) == 3 or math.sqrt(values[3] ** 2 + values[4] ** 2 + values[5] ** 2) > 1e-12:
+            return values
+    values = []  # the slow path names the first bad cell
     for name, cell in zip(header, row):
         try:
             v = float(cell)

@@ -353,11 +353,11 @@ class Configuration:
     def to_list(self) -> list[dict[str, Any]]:
         """The JSON ``configuration`` list: one object per segment, in order."""
         out: list[dict[str, Any]] = []
-        for seg, th, de, ln in zip(self.robot.segments, self.theta, self.delta, self.length):
+        for seg, (th, de, ln) in zip(self.robot.segments, self._rows.tolist()):  # tolist: Python floats at once
             if seg.type is SegmentType.CONTINUUM:
-                out.append({"type": seg.type.value, "length": float(ln), "theta": float(th), "delta": float(de)})
+                out.append({"type": seg.type.value, "length": ln, "theta": th, "delta": de})
             else:
-                out.append({"type": seg.type.value, "length": float(ln)})
+                out.append({"type": seg.type.value, "length": ln})
         return out
 
     def within_limits(self, *, atol: float = 1e-9) -> bool:
