@@ -269,16 +269,18 @@ def _load_chain(base, D, L, S, th, de, to_L, to_S, R):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _finish_kept(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R, best_err, best_D, best_L, best_S):
+def _finish_kept(
+    base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R, best_err, best_D, best_L, best_S, it, polish_steps
+):
     """Gauss–Newton finish from (θ, δ, L, S); the chain is kept as the best if it is.
 
-    Returns (error, steps, best error so far).
+    Returns (error, best error so far, it, polish_steps), the counters advanced by its steps.
     """
     e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
     if e2 < best_err:
         best_err = e2
         _copy_chain(D, L, S, best_D, best_L, best_S)
-    return e2, steps, best_err
+    return e2, best_err, it + steps, polish_steps + steps
 
 
 @njit(cache=True, error_model="numpy")
@@ -457,11 +459,10 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                 params_from_cfg(table, cfg_d, cidx, gap_of, gmin, gmax, th, de, L, S)
                 for k in range(m):
                     th[k] = min(th[k], bmax[k])
-                e2, steps, best_err = _finish_kept(
-                    base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R, best_err, best_D, best_L, best_S
+                e2, best_err, it, polish_steps = _finish_kept(
+                    base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R,
+                    best_err, best_D, best_L, best_S, it, polish_steps,
                 )
-                it += steps
-                polish_steps += steps
                 if e2 <= tol:
                     err = e2
                     break
@@ -477,11 +478,10 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                         th[k] = bmax[k] * (1.0 - 0.04 * (q + 1) * restarts)
                 if not pinned:
                     break
-                e2, steps, best_err = _finish_kept(
-                    base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R, best_err, best_D, best_L, best_S
+                e2, best_err, it, polish_steps = _finish_kept(
+                    base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R,
+                    best_err, best_D, best_L, best_S, it, polish_steps,
                 )
-                it += steps
-                polish_steps += steps
                 if e2 <= tol:
                     err = e2
                     done = True
@@ -498,11 +498,10 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
         # Finish a run that ended on the iteration bound near the target.
         if limited and best_err > tol:
             _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
-            e2, steps, best_err = _finish_kept(
-                base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R, best_err, best_D, best_L, best_S
+            e2, best_err, it, polish_steps = _finish_kept(
+                base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R,
+                best_err, best_D, best_L, best_S, it, polish_steps,
             )
-            polish_steps += steps
-            it += steps
     # Configuration of the best chain: θ, δ from its directions (eqs. 6, 7, 13).
     params_from_cfg(table, init_cfg, cidx, gap_of, gmin, gmax, th, de, L, S)  # δ for straight segments
     angles_from_chain(base, best_D, th, de, R)
