@@ -16,7 +16,7 @@ from ._driver import (
     I_RESTARTS,
     I_TIP,
     N_INFO,
-    SWITCH_FRACTION,
+    pack_params,
     solve_many,
 )
 from ._errors import InputError
@@ -124,7 +124,7 @@ def solve_batch(
             raise InputError(f"directions row {int(np.argmax(zero))}: must be non-zero")
         targets[:, 3:] = dirs / norms[:, None]
     init = _initial_array(robot, initial)
-    params = np.array((1.0 if has_dir else 0.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if initial is None else 0.0))
+    params = pack_params(has_dir, tol, max_iter, code, initial is None)
     cfg = np.empty((n_targets, robot.n_segments, 3))
     info = np.empty((n_targets, N_INFO))
     if n_targets:

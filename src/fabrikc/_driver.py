@@ -41,6 +41,18 @@ N_INFO = 13
 SWITCH_FRACTION = 0.1
 
 
+def pack_params(has_dir: bool, tol: float, max_iter: int, method: int, default_start: bool) -> np.ndarray:
+    """The params array of ``solve_many`` / ``trace_one`` (layout: the P_* indices)."""
+    params = np.empty(N_PARAMS)
+    params[P_HAS_DIR] = 1.0 if has_dir else 0.0
+    params[P_TOL] = tol
+    params[P_MAX_ITER] = max_iter
+    params[P_METHOD] = method
+    params[P_SWITCH] = SWITCH_FRACTION
+    params[P_DEFAULT_START] = 1.0 if default_start else 0.0
+    return params
+
+
 @njit(cache=True, error_model="numpy")
 def verify(table, base, cfg, target, has_dir, info):
     """Fill info[I_POS_ERR:] from the forward kinematics of cfg."""

@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from ._errors import InputError, UnreachableTarget
 from ._baselines import METHOD_DLS, METHOD_JACOBIAN
-from ._driver import I_DIR_ERR, I_ITER, I_LIMITS_OK, I_NHIST, I_POS_ERR, I_RESTARTS, I_TIP, N_INFO, SWITCH_FRACTION, solve_packed
+from ._driver import I_DIR_ERR, I_ITER, I_LIMITS_OK, I_NHIST, I_POS_ERR, I_RESTARTS, I_TIP, N_INFO, pack_params, solve_packed
 from ._kernels import METHOD_FABRIKC, METHOD_PAPER, forward_frames
 from ._model import Configuration, Robot
 
@@ -234,9 +234,8 @@ def _pack_inputs(
     position: npt.ArrayLike, direction: npt.ArrayLike | None, tol: float, max_iter: int, code: int, default_start: bool
 ) -> np.ndarray:
     """The input array of ``trace_one``: [position, direction, has_dir, tol, max_iter, method, switch, default_start]."""
-    target = _target_floats(position, direction)
-    flags = [0.0 if direction is None else 1.0, tol, max_iter, code, SWITCH_FRACTION, 1.0 if default_start else 0.0]
-    return np.array([*target, *flags], dtype=np.float64)
+    target = np.array(_target_floats(position, direction))
+    return np.concatenate((target, pack_params(direction is not None, tol, max_iter, code, default_start)))
 
 
 def _raise_input_fault(code: int, target: Sequence[float]) -> None:
