@@ -213,3 +213,18 @@ def test_default_start_avoids_the_long_feed_basin(case2):
             r = fabrikc.solve(case2, p)
             converged, restarts, iterations = r.converged, r.restarts, r.iterations
         assert converged and restarts == 0 and iterations <= 10
+
+
+def test_restarts_finish_their_own_run_not_the_stuck_chain(case2):
+    # Both bends of the solution lie just inside their 90° limits. From the default
+    # start every method stops on a limit-made minimum (the last bend pinned at 90°,
+    # 0.016 mm off); the restarts used to finish that same stuck chain again and again
+    # (34 restarts, 1000 iterations, not solved). Each restart now finishes its own run.
+    cfg = np.array([[0.0, 0.0, 111.9667], [1.546119, 1.061424, 40.0], [0.0, 0.0, 20.0], [1.506754, 0.663625, 60.0], [0.0, 0.0, 20.0]])
+    p, z = _fk(case2, cfg)
+    assert not fabrikc.solve(case2, p, z, method="dls").converged
+    result = fabrikc.solve(case2, p, z)
+    assert result.converged and result.restarts >= 1 and result.iterations < 300
+    tip, direction = _fk(case2, result.configuration)
+    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
+    assert result.configuration.within_limits()

@@ -320,7 +320,7 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     m, cidx, gap_of, gmin, gmax = chain_layout(table)
     limited = method == METHOD_FABRIKC
     # One workspace for every small array (allocations cost more than the arithmetic here).
-    ws = np.zeros(14 * m + 12 * (m + 1) + 9)
+    ws = np.zeros(15 * m + 16 * (m + 1) + 9)
     o = 0
     bmax = ws[o : o + m]
     o += m
@@ -344,20 +344,26 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     o += m
     keep_L = ws[o : o + m]
     o += m
+    glob_L = ws[o : o + m]
+    o += m
     J = ws[o : o + 3 * m].reshape((m, 3))
-    o += 3 * m  # 14 m so far
+    o += 3 * m  # 15 m so far
     S = ws[o : o + m + 1]
     o += m + 1
     best_S = ws[o : o + m + 1]
     o += m + 1
     keep_S = ws[o : o + m + 1]
     o += m + 1
+    glob_S = ws[o : o + m + 1]
+    o += m + 1
     D = ws[o : o + 3 * (m + 1)].reshape((m + 1, 3))
     o += 3 * (m + 1)
     best_D = ws[o : o + 3 * (m + 1)].reshape((m + 1, 3))
     o += 3 * (m + 1)
     keep_D = ws[o : o + 3 * (m + 1)].reshape((m + 1, 3))
-    o += 3 * (m + 1)  # 12 (m + 1)
+    o += 3 * (m + 1)
+    glob_D = ws[o : o + 3 * (m + 1)].reshape((m + 1, 3))
+    o += 3 * (m + 1)  # 16 (m + 1)
     R = ws[o : o + 9].reshape((3, 3))
     for k in range(m):
         bmax[k] = table[cidx[k], 3]
@@ -380,8 +386,11 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     if nt > 0:
         _snapshot(trace, 0, base, J, D, l, L, S)
         n_trace = 1
+    # best_*: the best chain of the current run (from the start or the latest restart),
+    # which the Gauss–Newton finish starts from; glob_*: the best of the earlier runs.
     best_err = err
     _copy_chain(D, L, S, best_D, best_L, best_S)
+    glob_err = np.inf
     it = 0
     restarts = 0
     polish_steps = 0
@@ -488,10 +497,16 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                     break
             if done:
                 break
-            # ... and otherwise restart from a seeded start inside the limits.
+            # ... and otherwise restart from a seeded start inside the limits: a new run,
+            # whose own best chain the finish will start from (not the stuck one).
+            if best_err < glob_err:
+                glob_err = best_err
+                _copy_chain(best_D, best_L, best_S, glob_D, glob_L, glob_S)
             _seed_start(restarts, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S)
             px, py, pz = chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
             err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)
+            best_err = err
+            _copy_chain(D, L, S, best_D, best_L, best_S)
             window_err = err
             run_it = 0
             polished = False
@@ -502,6 +517,9 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                 base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R,
                 best_err, best_D, best_L, best_S, it, polish_steps,
             )
+        if glob_err < best_err:
+            best_err = glob_err
+            _copy_chain(glob_D, glob_L, glob_S, best_D, best_L, best_S)
     # Configuration of the best chain: θ, δ from its directions (eqs. 6, 7, 13).
     params_from_cfg(table, init_cfg, cidx, gap_of, gmin, gmax, th, de, L, S)  # δ for straight segments
     angles_from_chain(base, best_D, th, de, R)
