@@ -228,3 +228,18 @@ def test_restarts_finish_their_own_run_not_the_stuck_chain(case2):
     tip, direction = _fk(case2, result.configuration)
     assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
     assert result.configuration.within_limits()
+
+
+def test_gauss_newton_leaves_a_last_bend_pinned_on_its_limit(case1):
+    # The solution's last bend is on its 90° limit, so after the first reaching iteration
+    # the chain starts the Gauss-Newton finish with θ_last exactly on the limit. Every
+    # step then curved θ_last past it, halving could not bring it back, and the finish
+    # gave up after 8 steps; the linear reaching tail took 23 more iterations (31 in
+    # all). The second-order correction of the limit row solves it in a few steps.
+    cfg = np.array([[0.357, -2.894, 50.0], [1.273, -2.448, 40.0], [math.pi / 2, -1.803, 30.0]])
+    p, z = _fk(case1, cfg)
+    result = fabrikc.solve(case1, p, z)
+    assert result.converged and result.iterations <= 8 and result.restarts == 0
+    tip, direction = _fk(case1, result.configuration)
+    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
+    assert result.configuration.theta[2] <= math.pi / 2

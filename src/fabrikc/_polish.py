@@ -330,6 +330,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                         use[i, j] = 0.0
             if active and not _step(use, r, 3, nx, mu, x, xt, dx, work):
                 break
+            capped = False
             if has_dir:
                 # The last bend is fixed by ẑ*: if the step would bend it past its limit
                 # (to first order), add θ_last = limit - margin as a fourth row,
@@ -338,6 +339,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                 for j in range(nx):
                     dt += use[3, j] * (xt[j] - x[j])
                 if t_last + dt > bmax[m - 1] - _LAST_MARGIN:
+                    capped = True
                     for j in range(nx):
                         use[3, j] *= scale
                     r2[0] = r[0]
@@ -348,6 +350,23 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                         break
             _project(xt, nb, bmax, lo, hi)
             qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
+            if has_dir and qt > bmax[m - 1] + 1e-12:
+                # Past the limit all the same, by the step's curvature (what the first-order
+                # row cannot see; from a start on the limit, halving the step keeps it past):
+                # one second-order correction, the fourth row aimed lower by that much.
+                q = qt - t_last
+                for j in range(nx):
+                    q -= jac[3, j] * (xt[j] - x[j])
+                if not capped:
+                    for j in range(nx):
+                        use[3, j] *= scale
+                    r2[0] = r[0]
+                    r2[1] = r[1]
+                    r2[2] = r[2]
+                r2[3] = scale * (t_last + q - (bmax[m - 1] - _LAST_MARGIN))
+                if _step(use, r2, 4, nx, mu, x, xt, dx, work):
+                    _project(xt, nb, bmax, lo, hi)
+                    qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
             back = 0
             while has_dir and qt > bmax[m - 1] + 1e-12 and back < 6:  # still past the limit: shorten
                 back += 1
