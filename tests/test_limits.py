@@ -235,7 +235,7 @@ def test_gauss_newton_leaves_a_last_bend_pinned_on_its_limit(case1):
     # the chain starts the Gauss-Newton finish with θ_last exactly on the limit. Every
     # step then curved θ_last past it, halving could not bring it back, and the finish
     # gave up after 8 steps; the linear reaching tail took 23 more iterations (31 in
-    # all). The second-order correction of the limit row solves it in a few steps.
+    # all). Pulling the trial step back onto the limit along θ_last's gradient solves it in a few steps.
     cfg = np.array([[0.357, -2.894, 50.0], [1.273, -2.448, 40.0], [math.pi / 2, -1.803, 30.0]])
     p, z = _fk(case1, cfg)
     result = fabrikc.solve(case1, p, z)
@@ -243,3 +243,17 @@ def test_gauss_newton_leaves_a_last_bend_pinned_on_its_limit(case1):
     tip, direction = _fk(case1, result.configuration)
     assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
     assert result.configuration.theta[2] <= math.pi / 2
+
+
+def test_gauss_newton_leaves_the_limit_when_another_bend_is_pinned_too():
+    # Five segments, the last two bends both on their 90° limits at the solution: pulling
+    # θ_last back inside along its plain gradient pushed the fourth bend past its own limit,
+    # where the projection undid the pull (39 iterations, most of them linear reaching).
+    robot = Robot(tuple(Segment.continuum(length, 90.0) for length in (60.0, 50.0, 40.0, 30.0, 20.0)))
+    cfg = np.array([[0.636, -1.2, 60.0], [0.194, -1.296, 50.0], [0.422, -0.7, 40.0], [math.pi / 2, 0.286, 30.0], [math.pi / 2, 0.642, 20.0]])
+    p, z = _fk(robot, cfg)
+    result = fabrikc.solve(robot, p, z)
+    assert result.converged and result.iterations <= 12 and result.restarts == 0
+    tip, direction = _fk(robot, result.configuration)
+    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
+    assert result.configuration.within_limits()

@@ -330,7 +330,6 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                         use[i, j] = 0.0
             if active and not _step(use, r, 3, nx, mu, x, xt, dx, work):
                 break
-            capped = False
             if has_dir:
                 # The last bend is fixed by ẑ*: if the step would bend it past its limit
                 # (to first order), add θ_last = limit - margin as a fourth row,
@@ -339,7 +338,6 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                 for j in range(nx):
                     dt += use[3, j] * (xt[j] - x[j])
                 if t_last + dt > bmax[m - 1] - _LAST_MARGIN:
-                    capped = True
                     for j in range(nx):
                         use[3, j] *= scale
                     r2[0] = r[0]
@@ -350,23 +348,38 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                         break
             _project(xt, nb, bmax, lo, hi)
             qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
-            if has_dir and qt > bmax[m - 1] + 1e-12:
-                # Past the limit all the same, by the step's curvature (what the first-order
-                # row cannot see; from a start on the limit, halving the step keeps it past):
-                # one second-order correction, the fourth row aimed lower by that much.
-                q = qt - t_last
+            restore = 0
+            while has_dir and qt > bmax[m - 1] + 1e-12 and restore < 3:
+                # Past the limit all the same, by the curvature of θ_last along the step
+                # (which the first-order row cannot see; from a start on the limit, halving
+                # the step keeps it past): pull the trial back onto θ_last = limit - margin
+                # along the gradient of θ_last (a Newton step on that one equation), less
+                # what would push a variable on its own limit outwards.
+                restore += 1
                 for j in range(nx):
-                    q -= jac[3, j] * (xt[j] - x[j])
-                if not capped:
-                    for j in range(nx):
-                        use[3, j] *= scale
-                    r2[0] = r[0]
-                    r2[1] = r[1]
-                    r2[2] = r[2]
-                r2[3] = scale * (t_last + q - (bmax[m - 1] - _LAST_MARGIN))
-                if _step(use, r2, 4, nx, mu, x, xt, dx, work):
-                    _project(xt, nb, bmax, lo, hi)
-                    qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
+                    dx[j] = -jac[3, j]
+                for k in range(nb):
+                    bx = xt[2 * k]
+                    by = xt[2 * k + 1]
+                    t = math.sqrt(bx * bx + by * by)
+                    if t >= bmax[k] * (1.0 - 1e-9) and t > 0.0:
+                        radial = (dx[2 * k] * bx + dx[2 * k + 1] * by) / t
+                        if radial > 0.0:
+                            dx[2 * k] -= radial * bx / t
+                            dx[2 * k + 1] -= radial * by / t
+                for j in range(2 * nb, nx):
+                    if (xt[j] <= lo[j] and dx[j] < 0.0) or (xt[j] >= hi[j] and dx[j] > 0.0):
+                        dx[j] = 0.0
+                slope = 0.0  # d θ_last / d(step along dx) = -|g'|² to first order
+                for j in range(nx):
+                    slope += jac[3, j] * dx[j]
+                if not slope < 0.0:
+                    break
+                f = (qt - (bmax[m - 1] - _LAST_MARGIN)) / -slope
+                for j in range(nx):
+                    xt[j] += f * dx[j]
+                _project(xt, nb, bmax, lo, hi)
+                qx, qy, qz, qt = _tip_x(xt, nb, ext_pos, var_pos, base, zx, zy, zz, has_dir, L, S, scale, R)
             back = 0
             while has_dir and qt > bmax[m - 1] + 1e-12 and back < 6:  # still past the limit: shorten
                 back += 1
