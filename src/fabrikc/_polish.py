@@ -253,7 +253,9 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
     its limit that the step pushes outwards keeps only its sliding along the
     limit circle, a length on a bound loses its column. A step that would bend
     the derived last segment past its limit is re-aimed with that limit as a
-    fourth row, and shortened if it still overshoots. The Jacobian is by forward
+    fourth row; if it still overshoots (the row is first-order), it is pulled back
+    onto the limit along the last bend's gradient, and shortened only if that
+    fails. The Jacobian is by forward
     differences, refreshed by Broyden updates after accepted steps.
     On return (θ, δ, L, S) and the chain (l, J, D) are those of the best point;
     from an infeasible start (the last bend past its limit) nothing is changed
