@@ -54,6 +54,7 @@ def test_random_robots_limits_honesty_determinism(robot, seed, with_direction):
     d = z if with_direction else None
     result = fabrikc.solve(robot, p, d, max_iter=400)
     cfg = result.configuration
+    assert result.iterations <= 400
     # never NaN, always inside every limit (the limits are enforced in the phases, not checked after)
     assert np.all(np.isfinite(cfg.as_array()))
     assert result.within_limits
@@ -171,7 +172,7 @@ def test_unreachable_targets_are_bounded_in_time_and_finite(case2):
         p = rng.uniform(-400, 400, 3)
         z = rng.normal(size=3)
         result = fabrikc.solve(case2, p, z, max_iter=200)
-        assert result.iterations <= 200 + 60 * 5  # reaching bound plus bounded finishing steps
+        assert result.iterations <= 200  # every reaching iteration, Gauss-Newton step and escape iteration
         assert np.all(np.isfinite(result.configuration.as_array()))
         if result.converged:
             tip_p, _ = _fk(case2, result.configuration.as_array())
@@ -257,3 +258,21 @@ def test_gauss_newton_leaves_the_limit_when_another_bend_is_pinned_too():
     tip, direction = _fk(robot, result.configuration)
     assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
     assert result.configuration.within_limits()
+
+
+@pytest.mark.parametrize("max_iter", [0, 1, 3, 10, 30, 100])
+def test_max_iter_bounds_all_the_work(case2, max_iter):
+    # Targets that need the least-squares escape, pull-ins and restarts (case 2, both bends
+    # near their limits with the feed far out; 1 and 21 restarts, ~100 and ~670 iterations
+    # with the default bound). The Gauss-Newton attempts and the escape used to run to their
+    # own step budgets: max_iter=1 took 17 and 33 iterations, max_iter=30 took 103 and 104.
+    configs = [
+        [[0.0, 0.0, 126.979], [1.55, -2.033, 40.0], [0.0, 0.0, 20.0], [1.464, -2.074, 60.0], [0.0, 0.0, 20.0]],
+        [[0.0, 0.0, 146.095], [1.566, -2.505, 40.0], [0.0, 0.0, 20.0], [1.491, -2.472, 60.0], [0.0, 0.0, 20.0]],
+    ]
+    for cfg in configs:
+        p, z = _fk(case2, np.array(cfg))
+        result = fabrikc.solve(case2, p, z, max_iter=max_iter)
+        assert result.iterations <= max_iter
+        batch = fabrikc.solve_batch(case2, p[None], z[None], max_iter=max_iter)
+        assert batch.iterations[0] <= max_iter

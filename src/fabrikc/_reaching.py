@@ -270,13 +270,16 @@ def _load_chain(base, D, L, S, th, de, to_L, to_S, R):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _finish_kept(
-    base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R, best_err, best_D, best_L, best_S, it, polish_steps
+    base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R, best_err, best_D, best_L, best_S, it, polish_steps, max_iter
 ):
-    """Gauss–Newton finish from (θ, δ, L, S); the chain is kept as the best if it is.
+    """Gauss–Newton finish from (θ, δ, L, S) within what is left of max_iter; the chain
+    is kept as the best if it is.
 
     Returns (error, best error so far, it, polish_steps), the counters advanced by its steps.
     """
-    e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
+    e2, steps = polish(
+        base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, min(_POLISH_STEPS, max_iter - it), l, J, D, R
+    )
     if e2 < best_err:
         best_err = e2
         _copy_chain(D, L, S, best_D, best_L, best_S)
@@ -438,7 +441,9 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
             if not stalled:
                 _copy_chain(D, L, S, keep_D, keep_L, keep_S)
             _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
-            e2, steps = polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, _POLISH_STEPS, l, J, D, R)
+            e2, steps = polish(
+                base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, min(_POLISH_STEPS, max_iter - it), l, J, D, R
+            )
             it += steps
             polish_steps += steps
             if e2 <= tol:
@@ -458,19 +463,21 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
             # Stalled and not finished: the reaching phases have run into a limit-made
             # local minimum (bends pinned on their limits, often a feed at its end).
             restarts += 1
-            if restarts == _DLS_RESTART:
+            if restarts == _DLS_RESTART and it < max_iter:
                 # First escape: damped least squares on the full pose from the caller's
                 # start, then the Gauss–Newton finish (exact direction) from its answer.
                 # Shapes with several bends close to their limits, and position targets
                 # near a feed's base, defeat the reaching phases from every start.
-                cfg_d, info_d = baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, _DLS_ITER, METHOD_DLS, np.empty(0))
+                cfg_d, info_d = baseline_kernel(
+                    table, base, tp, tz, has_dir, init_cfg, tol, min(_DLS_ITER, max_iter - it), METHOD_DLS, np.empty(0)
+                )
                 it += int(info_d[0])
                 params_from_cfg(table, cfg_d, cidx, gap_of, gmin, gmax, th, de, L, S)
                 for k in range(m):
                     th[k] = min(th[k], bmax[k])
                 e2, best_err, it, polish_steps = _finish_kept(
                     base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R,
-                    best_err, best_D, best_L, best_S, it, polish_steps,
+                    best_err, best_D, best_L, best_S, it, polish_steps, max_iter,
                 )
                 if e2 <= tol:
                     err = e2
@@ -479,6 +486,8 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
             # bends inwards and let Gauss–Newton look from there.
             done = False
             for q in range(4 if restarts <= _PULL_RESTARTS else 0):
+                if it >= max_iter:
+                    break
                 _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
                 pinned = False
                 for k in range(m):
@@ -489,7 +498,7 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                     break
                 e2, best_err, it, polish_steps = _finish_kept(
                     base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R,
-                    best_err, best_D, best_L, best_S, it, polish_steps,
+                    best_err, best_D, best_L, best_S, it, polish_steps, max_iter,
                 )
                 if e2 <= tol:
                     err = e2
@@ -510,13 +519,6 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
             window_err = err
             run_it = 0
             polished = False
-        # Finish a run that ended on the iteration bound near the target.
-        if limited and best_err > tol:
-            _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
-            e2, best_err, it, polish_steps = _finish_kept(
-                base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, l, J, D, R,
-                best_err, best_D, best_L, best_S, it, polish_steps,
-            )
         if glob_err < best_err:
             best_err = glob_err
             _copy_chain(glob_D, glob_L, glob_S, best_D, best_L, best_S)

@@ -35,7 +35,7 @@ Method = Literal["fabrikc", "paper", "jacobian", "dls"]
 _METHOD_CODE = {"fabrikc": METHOD_FABRIKC, "paper": METHOD_PAPER, "jacobian": METHOD_JACOBIAN, "dls": METHOD_DLS}
 
 DEFAULT_TOL = 1e-3
-#: Iteration bound: reaching iterations plus Gauss–Newton steps, over all restarts.
+#: Iteration bound: reaching iterations, Gauss–Newton steps and escape iterations, over all restarts.
 DEFAULT_MAX_ITER = 1000
 #: A solution's tip direction must be within this angle (radians) of the target's.
 DIRECTION_TOL = 1e-6
@@ -105,7 +105,8 @@ class SolveResult:
             tip within ``tol`` of the target position, within :data:`DIRECTION_TOL`
             of the target direction (when one was given), and every θ and length
             is inside the robot's limits.
-        iterations: Reaching iterations plus Gauss–Newton steps used.
+        iterations: Reaching iterations, Gauss–Newton steps and escape iterations used
+            (at most ``max_iter``).
         position_error: |p_tip - p*| of ``configuration``, robot units.
         direction_error: Angle between tip and target directions, radians
             (0.0 when the target has no direction).
@@ -328,8 +329,11 @@ def solve(
             of their ranges such that the straight robot is as long as the target is
             far from the base (``default_start`` in ``_driver``).
         tol: Position tolerance ε, robot units (> 0).
-        max_iter: Bound on reaching iterations plus Gauss–Newton steps (k_max).
-        method: ``"fabrikc"`` (default) or ``"paper"``.
+        max_iter: Bound on all the work (k_max): reaching iterations, Gauss–Newton
+            steps and the least-squares escape's iterations, over all restarts;
+            ``iterations`` never exceeds it.
+        method: ``"fabrikc"`` (default), ``"paper"`` (Section III as published), or the
+            compiled baselines ``"jacobian"`` and ``"dls"``.
         history: Record the error per iteration in ``SolveResult.history``.
         strict: Raise :class:`UnreachableTarget` instead of returning a
             non-converged result.
