@@ -276,3 +276,16 @@ def test_max_iter_bounds_all_the_work(case2, max_iter):
         assert result.iterations <= max_iter
         batch = fabrikc.solve_batch(case2, p[None], z[None], max_iter=max_iter)
         assert batch.iterations[0] <= max_iter
+
+
+def test_every_restart_tries_least_squares_from_its_own_start(case2):
+    # Both bends near their 90° limits and the feed almost at its end: the reaching phases
+    # stall from the default start and from most seeded starts. Least squares from a
+    # run's start often finds the way in; it used to be tried from the first start only
+    # (21 restarts, 674 iterations).
+    cfg = np.array([[0.0, 0.0, 146.095], [1.566, -2.505, 40.0], [0.0, 0.0, 20.0], [1.491, -2.472, 60.0], [0.0, 0.0, 20.0]])
+    p, z = _fk(case2, cfg)
+    result = fabrikc.solve(case2, p, z)
+    assert result.converged and 1 <= result.restarts <= 5 and result.iterations <= 400
+    tip, direction = _fk(case2, result.configuration)
+    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6

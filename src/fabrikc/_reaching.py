@@ -40,8 +40,8 @@ _RHO = 0.5
 _POLISH_STEPS = 60
 # Restarts that first pull bends pinned on their limits inwards (by 4%·q·restart).
 _PULL_RESTARTS = 4
-# At this restart, damped least squares (the dls baseline, at most _DLS_ITER iterations) is tried.
-_DLS_RESTART = 1
+# At every restart, damped least squares (the dls baseline, at most _DLS_ITER iterations) is
+# tried from the start of the run that stalled.
 _DLS_ITER = 100
 
 
@@ -323,7 +323,7 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     m, cidx, gap_of, gmin, gmax = chain_layout(table)
     limited = method == METHOD_FABRIKC
     # One workspace for every small array (allocations cost more than the arithmetic here).
-    ws = np.zeros(15 * m + 16 * (m + 1) + 9)
+    ws = np.zeros(15 * m + 16 * (m + 1) + 9 + 3 * n)
     o = 0
     bmax = ws[o : o + m]
     o += m
@@ -368,6 +368,9 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
     glob_D = ws[o : o + 3 * (m + 1)].reshape((m + 1, 3))
     o += 3 * (m + 1)  # 16 (m + 1)
     R = ws[o : o + 9].reshape((3, 3))
+    o += 9
+    run_start = ws[o : o + 3 * n].reshape((n, 3))  # the start of the current run (n, 3)
+    run_start[:, :] = init_cfg
     for k in range(m):
         bmax[k] = table[cidx[k], 3]
         cosb[k] = math.cos(bmax[k])
@@ -463,13 +466,13 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
             # Stalled and not finished: the reaching phases have run into a limit-made
             # local minimum (bends pinned on their limits, often a feed at its end).
             restarts += 1
-            if restarts == _DLS_RESTART and it < max_iter:
-                # First escape: damped least squares on the full pose from the caller's
-                # start, then the Gauss–Newton finish (exact direction) from its answer.
-                # Shapes with several bends close to their limits, and position targets
-                # near a feed's base, defeat the reaching phases from every start.
+            if it < max_iter:
+                # First escape: damped least squares on the full pose from this run's start
+                # (the caller's, or a seeded one), then the Gauss–Newton finish (exact
+                # direction) from its answer. Shapes with several bends close to their limits,
+                # and position targets near a feed's base, defeat the reaching phases.
                 cfg_d, info_d = baseline_kernel(
-                    table, base, tp, tz, has_dir, init_cfg, tol, min(_DLS_ITER, max_iter - it), METHOD_DLS, np.empty(0)
+                    table, base, tp, tz, has_dir, run_start, tol, min(_DLS_ITER, max_iter - it), METHOD_DLS, np.empty(0)
                 )
                 it += int(info_d[0])
                 params_from_cfg(table, cfg_d, cidx, gap_of, gmin, gmax, th, de, L, S)
@@ -512,6 +515,7 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                 glob_err = best_err
                 _copy_chain(best_D, best_L, best_S, glob_D, glob_L, glob_S)
             _seed_start(restarts, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S)
+            cfg_from_params(table, cidx, gap_of, gmin, gmax, th, de, L, S, run_start)
             px, py, pz = chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
             err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)
             best_err = err
