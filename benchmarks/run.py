@@ -361,6 +361,26 @@ def bench_batch(n, report):
     return {"targets": n, "solves_per_second": rate, "success": float(ok.mean()), "runs_s": runs}
 
 
+BUDGETS = (5, 10, 20, 50, 1000)
+
+
+def bench_budget(n, report):
+    """Success against the iteration bound max_iter (all the work of a solve), targets with direction."""
+    out = {}
+    rng = np.random.default_rng(3)
+    for name in ("case1", "case2"):
+        robot = fabrikc.load_robot(EXAMPLES / f"{name}.toml")
+        P, Z = fabrikc.random_targets(robot, n, rng)
+        rows = {}
+        for budget in BUDGETS:
+            b = fabrikc.solve_batch(robot, P, Z, max_iter=budget)
+            ok = verified(robot, b.configurations, P, Z)
+            rows[str(budget)] = {"success": float(ok.mean()), "max_iterations": int(b.iterations.max())}
+        out[name] = {"targets": n, "max_iter": rows}
+        report(f"budget {name}: " + ", ".join(f"{k}: {v['success']:.4f}" for k, v in rows.items()))
+    return out
+
+
 def bench_cli(report):
     exe = Path(sys.executable).with_name("fabrikc")
     cmd = [str(exe) if exe.exists() else "fabrikc", "solve", str(EXAMPLES / "case1.toml"),
@@ -430,6 +450,16 @@ def write_markdown(res: dict, path: Path) -> None:
     b = res["batch"]
     L.append(f"Batch (`solve_batch`, {m['numba_threads']} threads): **{b['solves_per_second']:,.0f} case-1 solves/s** "
              f"on {b['targets']:,} targets (success {b['success']:.4f}).\n")
+    if "budget" in res:
+        L.append("### Iteration budget\n")
+        L.append("`max_iter` bounds all the work of a solve (reaching iterations, Gauss–Newton steps, escape iterations): "
+                 "success on random targets with direction, by budget (the largest `iterations` used in brackets).\n")
+        L.append("| set | targets | " + " | ".join(f"max_iter {k}" for k in BUDGETS) + " |")
+        L.append("|---|---|" + "---|" * len(BUDGETS))
+        for key, e in res["budget"].items():
+            cells = " | ".join(f"{e['max_iter'][str(k)]['success']:.4f} ({e['max_iter'][str(k)]['max_iterations']})" for k in BUDGETS)
+            L.append(f"| {key}/pose | {e['targets']} | {cells} |")
+        L.append("")
     c = res["cli"]
     L.append(f"CLI: `fabrikc solve` on one target, fresh process, warm compile cache: median **{c['median_s']:.2f} s** wall.\n")
     L.append("## Case 1 (Fig. 5): error against iteration\n")
@@ -488,6 +518,7 @@ def main(argv=None) -> int:
     results["crvis"] = bench_crvis(n, say)
     results["scipy"] = bench_scipy(n_scipy, rng, say)
     results["batch"] = bench_batch(n_batch, say)
+    results["budget"] = bench_budget(n, say)
     results["cli"] = bench_cli(say)
     js.write_text(json.dumps(results, indent=1))
     write_markdown(results, md)
