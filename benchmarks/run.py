@@ -85,9 +85,16 @@ def stats(values) -> dict:
     return {"median": float(np.median(a)), "mean": float(a.mean()), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
 
 
+#: Per-call timing: the methods take turns in blocks of this many targets.
+BLOCK = 20
+
+
 def per_call(robot, positions, directions, methods, max_iter=1000, rounds=1):
-    """Solve one by one with fabrikc.solve, the methods taking turns on each target
-    (so that a noisy spell of the machine falls on all of them alike).
+    """Solve one by one with fabrikc.solve, the methods taking turns in blocks of
+    BLOCK targets: a noisy spell of the machine falls on all of them alike, and each
+    method runs warm, as in a loop of calls (taking turns on every target, a call
+    came after another method's, often a long one, and paid for its cold caches:
+    case 1, FABRIKc 10.9 µs against 8.5 µs in one run).
 
     With ``rounds`` > 1 every target is solved that many times, in rounds over the
     whole set, and its time is the median of its rounds (a spell that slows one
@@ -98,15 +105,16 @@ def per_call(robot, positions, directions, methods, max_iter=1000, rounds=1):
     for method in methods:  # warm
         fabrikc.solve(robot, positions[0], None if directions is None else directions[0], method=method)
     for k in range(rounds):
-        for i in range(n):
-            d = None if directions is None else directions[i]
+        for start in range(0, n, BLOCK):
             for method in methods:
                 cfgs, its, secs = out[method]
-                t0 = time.perf_counter()
-                res = fabrikc.solve(robot, positions[i], d, method=method, max_iter=max_iter)
-                secs[k, i] = time.perf_counter() - t0
-                cfgs[i] = res.configuration.as_array()
-                its[i] = res.iterations
+                for i in range(start, min(start + BLOCK, n)):
+                    d = None if directions is None else directions[i]
+                    t0 = time.perf_counter()
+                    res = fabrikc.solve(robot, positions[i], d, method=method, max_iter=max_iter)
+                    secs[k, i] = time.perf_counter() - t0
+                    cfgs[i] = res.configuration.as_array()
+                    its[i] = res.iterations
     return {m: (cfgs, its, np.median(secs, axis=0)) for m, (cfgs, its, secs) in out.items()}
 
 
@@ -405,7 +413,7 @@ def write_markdown(res: dict, path: Path) -> None:
     L.append("# Benchmarks\n")
     L.append(f"Written by `fabrikc bench` on {m['date']}: {m['cpu']}, {m['cores']} cores, {m['platform']}; "
              f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}, scipy {m['scipy']}, fabrikc {m['fabrikc']}. "
-             "All methods were measured side by side in one run, taking turns target by target; times are wall-clock per call of the Python API "
+             f"All methods were measured side by side in one run, taking turns in blocks of {BLOCK} targets (per call); times are wall-clock per call of the Python API "
              "(`fabrikc.solve`) unless marked batch. The machine is shared and noisy: read medians. "
              "Success is verified by an independent numpy forward kinematics written from eqs. (1)–(2): "
              "tip within 1e-3 robot units, direction within 0.01°, every θ and length inside its limits.\n")
@@ -430,7 +438,8 @@ def write_markdown(res: dict, path: Path) -> None:
                  f"{f['iterations']['mean']:.1f} / {f['iterations']['p99']:.0f} | "
                  f"{p['iterations']['mean']:.1f} / {p['iterations']['p99']:.0f} | {batch} | {batch_dls} |")
     L.append("\n### One call at a time, every method on the same targets\n")
-    L.append("Each target is solved by every method in turn, in three rounds over the set; a target's time is the "
+    L.append(f"Every method solves every target, one `fabrikc.solve` call each, the methods taking turns in blocks of {BLOCK} "
+             "targets (each runs warm, as in a loop of calls), in three rounds over the set; a target's time is the "
              "median of its three rounds, and the table gives the median, mean and p99 of those over the targets.\n")
     L.append("| set | method | success | median µs | mean µs | p99 µs | median it | ratio of medians to FABRIKc |")
     L.append("|---|---|---|---|---|---|---|---|")
