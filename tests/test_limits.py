@@ -22,6 +22,14 @@ def _angle(a, b):
     return math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b)))
 
 
+def _assert_solved(robot, result, p, z):
+    """Independent check of a claimed solution: FK of the returned configuration, its limits."""
+    assert result.converged
+    tip, direction = _fk(robot, result.configuration)
+    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
+    assert result.configuration.within_limits()
+
+
 @st.composite
 def robots(draw):
     """Random serial topologies: 1–5 segments, at least one continuum segment."""
@@ -225,10 +233,8 @@ def test_restarts_finish_their_own_run_not_the_stuck_chain(case2):
     p, z = _fk(case2, cfg)
     assert not fabrikc.solve(case2, p, z, method="dls").converged
     result = fabrikc.solve(case2, p, z)
-    assert result.converged and result.restarts >= 1 and result.iterations < 300
-    tip, direction = _fk(case2, result.configuration)
-    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
-    assert result.configuration.within_limits()
+    assert result.restarts >= 1 and result.iterations < 300
+    _assert_solved(case2, result, p, z)
 
 
 def test_gauss_newton_leaves_a_last_bend_pinned_on_its_limit(case1):
@@ -240,9 +246,8 @@ def test_gauss_newton_leaves_a_last_bend_pinned_on_its_limit(case1):
     cfg = np.array([[0.357, -2.894, 50.0], [1.273, -2.448, 40.0], [math.pi / 2, -1.803, 30.0]])
     p, z = _fk(case1, cfg)
     result = fabrikc.solve(case1, p, z)
-    assert result.converged and result.iterations <= 8 and result.restarts == 0
-    tip, direction = _fk(case1, result.configuration)
-    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
+    assert result.iterations <= 8 and result.restarts == 0
+    _assert_solved(case1, result, p, z)
     assert result.configuration.theta[2] <= math.pi / 2
 
 
@@ -254,10 +259,8 @@ def test_gauss_newton_leaves_the_limit_when_another_bend_is_pinned_too():
     cfg = np.array([[0.636, -1.2, 60.0], [0.194, -1.296, 50.0], [0.422, -0.7, 40.0], [math.pi / 2, 0.286, 30.0], [math.pi / 2, 0.642, 20.0]])
     p, z = _fk(robot, cfg)
     result = fabrikc.solve(robot, p, z)
-    assert result.converged and result.iterations <= 12 and result.restarts == 0
-    tip, direction = _fk(robot, result.configuration)
-    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
-    assert result.configuration.within_limits()
+    assert result.iterations <= 12 and result.restarts == 0
+    _assert_solved(robot, result, p, z)
 
 
 @pytest.mark.parametrize("max_iter", [0, 1, 3, 10, 30, 100])
@@ -286,6 +289,5 @@ def test_every_restart_tries_least_squares_from_its_own_start(case2):
     cfg = np.array([[0.0, 0.0, 146.095], [1.566, -2.505, 40.0], [0.0, 0.0, 20.0], [1.491, -2.472, 60.0], [0.0, 0.0, 20.0]])
     p, z = _fk(case2, cfg)
     result = fabrikc.solve(case2, p, z)
-    assert result.converged and 1 <= result.restarts <= 5 and result.iterations <= 400
-    tip, direction = _fk(case2, result.configuration)
-    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
+    assert 1 <= result.restarts <= 5 and result.iterations <= 400
+    _assert_solved(case2, result, p, z)
