@@ -188,3 +188,24 @@ def test_output_never_carries_nan(capsys, monkeypatch):
     captured = capsys.readouterr()
     assert code == 2 and captured.out == ""
     assert captured.err.splitlines() == ["fabrikc: internal error: a non-finite number in the output (please report it)"]
+
+
+def test_solve_targets_progress_bar_on_a_terminal(monkeypatch, capsys, case1, tmp_path):
+    import io
+    import sys
+
+    class _Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    positions, directions = fabrikc.random_targets(case1, 3, np.random.default_rng(13))
+    path = tmp_path / "t.csv"
+    rows = ["x,y,z,dx,dy,dz"] + [",".join(f"{v!r}" for v in map(float, [*p, *z])) for p, z in zip(positions, directions)]
+    path.write_text("\n".join(rows) + "\n")
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert main(["solve", CASE1, "--targets", str(path)]) == 0
+    assert len(capsys.readouterr().out.splitlines()) == 3
+    bar = terminal.getvalue()
+    assert bar.endswith("\n") and "\r" in bar
+    assert bar.rstrip("\n").split("\r")[-1] == f"fabrikc: [{'#' * 30}] 3/3 targets"
