@@ -255,8 +255,8 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
     the derived last segment past its limit is re-aimed with that limit as a
     fourth row; if it still overshoots (the row is first-order), it is pulled back
     onto the limit along the last bend's gradient, and shortened only if that
-    fails. The Jacobian is by forward
-    differences, refreshed by Broyden updates after accepted steps.
+    fails. The Jacobian is by forward differences, refreshed by Broyden updates
+    after accepted steps and measured anew after a refused Broyden step.
     On return (θ, δ, L, S) and the chain (l, J, D) are those of the best point;
     from an infeasible start (the last bend past its limit) nothing is changed
     and the error returned is +inf.
@@ -292,7 +292,8 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
         return np.inf, 0
     if nx > 0:
         mu = 1e-4
-        fresh = False
+        fresh = False  # jac is usable at x (measured there, or Broyden-updated to it)
+        exact = False  # jac is the finite-difference Jacobian measured at x
         window_err = err
         while steps < max_steps and err > tol:
             steps += 1
@@ -307,6 +308,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                     jac[2, j] = (qz - pz) / _FD_STEP
                     jac[3, j] = (qt - t_last) / _FD_STEP
                 fresh = True
+                exact = True
             use[:, :] = jac
             if not _step(use, r, 3, nx, mu, x, xt, dx, work):
                 break
@@ -413,6 +415,7 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                             miss = dr3 - pred
                         for j in range(nx):
                             jac[i, j] += miss * (xt[j] - x[j]) / ss
+                exact = False
                 for j in range(nx):
                     x[j] = xt[j]
                 px = qx
@@ -427,7 +430,10 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
                 mu = max(mu * 0.2, 1e-12)
             else:
                 mu *= 8.0
-                fresh = False  # a refused step: measure the Jacobian anew
+                if not exact:
+                    # A refused Broyden step: measure the Jacobian anew (one measured at x
+                    # stays valid, so a refused step from it only damps harder).
+                    fresh = False
                 if mu > 1e6:
                     break
             if steps % _WINDOW == 0:
