@@ -80,6 +80,33 @@ def test_random_robots_limits_honesty_determinism(robot, seed, with_direction):
     np.testing.assert_array_equal(again.configuration.as_array(), cfg.as_array())
 
 
+@given(robot=robots(), seed=st.integers(0, 2**32 - 1), with_direction=st.booleans(), size=st.floats(0.001, 0.1))
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_random_robots_from_a_start_near_the_solution(robot, seed, with_direction, size):
+    # A control loop's start: the solution of a nearby target (each θ, δ moved by up to
+    # `size` rad, each length by up to `size` of its range, inside the limits).
+    rng = np.random.default_rng(seed)
+    solution = fabrikc.random_configuration(robot, rng)
+    p, z = _fk(robot, solution)
+    start = solution.as_array().copy()
+    lo = np.array([s.length_min for s in robot.segments])
+    hi = np.array([s.length_max for s in robot.segments])
+    bend = np.array([s.max_bend if s.max_bend is not None else 0.0 for s in robot.segments])
+    n = robot.n_segments
+    start[:, 0] = np.clip(start[:, 0] + rng.uniform(-size, size, n), 0.0, bend)
+    start[:, 1] += rng.uniform(-size, size, n)
+    start[:, 2] = np.clip(start[:, 2] + rng.uniform(-size, size, n) * (hi - lo), lo, hi)
+    d = z if with_direction else None
+    result = fabrikc.solve(robot, p, d, initial=start, max_iter=400)
+    assert result.iterations <= 400
+    if d is None:
+        assert result.converged
+        tip, _ = _fk(robot, result.configuration)
+        assert np.linalg.norm(tip - p) <= 1e-3 and result.configuration.within_limits()
+    else:
+        _assert_solved(robot, result, p, z)
+
+
 def test_random_robot_family_success_rate():
     # One family of random topologies (as the benchmark's): 200 seeded targets, both kinds.
     rng = np.random.default_rng(99)

@@ -106,6 +106,35 @@ def test_initial_configuration_is_used(case1):
     np.testing.assert_allclose(result.configuration.as_array(), cfg, rtol=0, atol=1e-12)
 
 
+def test_a_bent_start_near_the_target_is_finished_by_gauss_newton_at_once(case1, case2, rng):
+    # In a control loop the start is the previous solution: no reaching iteration is
+    # spent on it (the history holds the start's error only), two or three steps finish it.
+    for robot in (case1, case2):
+        for _ in range(25):
+            solution = fabrikc.random_configuration(robot, rng)
+            p, z = _fk_tip(robot, solution)
+            start = solution.as_array().copy()
+            start[:, 0] *= 0.98
+            start[:, 1] += 0.01
+            for d in (z, None):
+                result = fabrikc.solve(robot, p, d, initial=start, history=True)
+                _check_solution(robot, result, p, d)
+                assert result.converged
+                assert len(result.history) == 1
+                assert 1 <= result.iterations <= 3
+
+
+def test_a_straight_start_near_the_target_reaches_first(case1):
+    # From a straight start Gauss–Newton is poor (the tip's shortening is second order in
+    # the bends): the reaching phases go first, even with the target within the switch.
+    cfg = np.array([[0.05, 0.3, 50.0], [0.04, -1.2, 40.0], [0.06, 2.0, 30.0]])
+    p, _ = _fk_tip(case1, cfg)
+    assert np.linalg.norm(p - [0.0, 0.0, 120.0]) < 0.1 * 120.0
+    result = fabrikc.solve(case1, p, history=True)
+    _check_solution(case1, result, p, None)
+    assert result.converged and len(result.history) > 1
+
+
 def test_unreachable_target_is_bounded_and_honest(case1):
     result = fabrikc.solve(case1, [0.0, 0.0, 500.0], [0, 0, 1], max_iter=300)
     assert not result.converged

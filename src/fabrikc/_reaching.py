@@ -38,6 +38,9 @@ _WINDOW = 4
 _RHO = 0.5
 # Damped Gauss–Newton finish: at most this many steps per attempt.
 _POLISH_STEPS = 60
+# A start within the Gauss–Newton switch of the target is finished by Gauss–Newton at
+# once if some segment is bent at least this much (rad).
+_WARM_MIN_BEND = 0.1
 # Restarts that first pull bends pinned on their limits inwards (by 4%·q·restart).
 _PULL_RESTARTS = 4
 # At every restart, damped least squares (the dls baseline, at most _DLS_ITER iterations) is
@@ -411,6 +414,29 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
         run_it = 0
         polished = False
         switch = switch_frac * chain_reach(Lmax, gmax)
+        bent = 0.0
+        for k in range(m):
+            bent = max(bent, th[k])
+        if limited and err > tol and err < switch and bent >= _WARM_MIN_BEND and it < max_iter:
+            # A bent start already near the target (in a control loop, the previous
+            # solution): finish it with Gauss–Newton at once; a reaching iteration first
+            # costs more than a step and brings it no nearer. Not from a straight start
+            # (the default): there the tip's shortening is second order in the bends,
+            # invisible to the Jacobian, and the reaching phases do better.
+            _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
+            e2, steps = polish(
+                base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, min(_POLISH_STEPS, max_iter - it), l, J, D, R
+            )
+            it += steps
+            polish_steps += steps
+            if e2 <= tol:
+                best_err = e2
+                _copy_chain(D, L, S, best_D, best_L, best_S)
+                err = e2
+            else:
+                # Not there: forget the attempt and reach from the start as usual.
+                _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
+                chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
         while err > tol and it < max_iter:
             forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
             if n_trace < nt:

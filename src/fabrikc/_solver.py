@@ -327,7 +327,10 @@ def solve(
         initial: Start configuration (the robot's current pose). Default: straight,
             its variable lengths (feeds, extensible segments) at one common fraction
             of their ranges such that the straight robot is as long as the target is
-            far from the base (``default_start`` in ``_driver``).
+            far from the base (``default_start`` in ``_driver``). A start with a segment
+            bent by 0.1 rad or more and its tip within a tenth of the robot's reach of
+            the target (in a control loop, the last solution) goes to the Gauss–Newton
+            finish at once.
         tol: Position tolerance ε, robot units (> 0).
         max_iter: Bound on all the work (k_max): reaching iterations, Gauss–Newton
             steps and the least-squares escape's iterations, over all restarts;
