@@ -369,6 +369,57 @@ def bench_batch(n, report):
     return {"targets": n, "solves_per_second": rate, "success": float(ok.mean()), "runs_s": runs}
 
 
+def tracking_path(robot, n_waypoints, steps, rng):
+    """Tip poses along a smooth path: random configurations joined by straight lines in
+    (bending vector θ(cos δ, sin δ), length), ``steps`` poses between two, by forward kinematics."""
+    cont = np.array([s.type is fabrikc.SegmentType.CONTINUUM for s in robot.segments])
+    ways = [fabrikc.random_configuration(robot, rng).as_array() for _ in range(n_waypoints)]
+    P, Z = [], []
+    for a, b in zip(ways[:-1], ways[1:]):
+        va = a[:, 0:1] * np.stack([np.cos(a[:, 1]), np.sin(a[:, 1])], 1)
+        vb = b[:, 0:1] * np.stack([np.cos(b[:, 1]), np.sin(b[:, 1])], 1)
+        for s in np.arange(steps) / steps:
+            v = (1 - s) * va + s * vb
+            cfg = np.stack([np.where(cont, np.hypot(v[:, 0], v[:, 1]), 0.0), np.arctan2(v[:, 1], v[:, 0]), (1 - s) * a[:, 2] + s * b[:, 2]], 1)
+            fk = fabrikc.forward(robot, cfg)
+            P.append(fk.tip_position)
+            Z.append(fk.tip_direction)
+    return np.array(P), np.array(Z)
+
+
+def bench_tracking(n_waypoints, report):
+    """A control loop: every solve starts from the method's own previous solution
+    (as a caller passes ``initial``), along a path whose poses are about 1 % of the
+    configuration ranges apart; the methods take turns in blocks of BLOCK targets."""
+    out = {}
+    rng = np.random.default_rng(17)
+    for name in ("case1", "case2"):
+        robot = fabrikc.load_robot(EXAMPLES / f"{name}.toml")
+        P, Z = tracking_path(robot, n_waypoints, 100, rng)
+        n = len(P)
+        cur = {m: fabrikc.solve(robot, P[0], Z[0], method=m).configuration for m in METHODS}
+        cfgs = {m: np.empty((n, robot.n_segments, 3)) for m in METHODS}
+        its = {m: np.empty(n) for m in METHODS}
+        secs = {m: np.empty(n) for m in METHODS}
+        for start in range(0, n, BLOCK):
+            for m in METHODS:
+                for i in range(start, min(start + BLOCK, n)):
+                    t0 = time.perf_counter()
+                    res = fabrikc.solve(robot, P[i], Z[i], initial=cur[m], method=m)
+                    secs[m][i] = time.perf_counter() - t0
+                    cfgs[m][i] = res.configuration.as_array()
+                    its[m][i] = res.iterations
+                    if res.converged:
+                        cur[m] = res.configuration
+        entry = {"targets": n}
+        for m in METHODS:
+            ok = verified(robot, cfgs[m], P, Z)
+            entry[m] = {"success": float(ok.mean()), "us": stats(1e6 * secs[m]), "iterations": stats(its[m])}
+        out[name] = entry
+        report(f"tracking {name}: median us/call fabrikc {entry['fabrikc']['us']['median']:.1f} dls {entry['dls']['us']['median']:.1f}")
+    return out
+
+
 BUDGETS = (5, 10, 20, 50, 1000)
 
 
@@ -469,6 +520,20 @@ def write_markdown(res: dict, path: Path) -> None:
             cells = " | ".join(f"{e['max_iter'][str(k)]['success']:.4f} ({e['max_iter'][str(k)]['max_iterations']})" for k in BUDGETS)
             L.append(f"| {key}/pose | {e['targets']} | {cells} |")
         L.append("")
+    if "tracking" in res:
+        L.append("### Tracking a path: every solve starts from the previous solution\n")
+        L.append("A control loop passes the last solution as `initial`: the poses of a smooth path through random configurations "
+                 "(bending vectors and lengths interpolated, about 1 % of their ranges apart), each method starting from its own "
+                 f"previous solution, taking turns in blocks of {BLOCK} targets. With direction.\n")
+        L.append("| robot | method | success | median µs | p99 µs | mean it | max it | ratio of medians to FABRIKc |")
+        L.append("|---|---|---|---|---|---|---|---|")
+        for key, e in res["tracking"].items():
+            base = e["fabrikc"]["us"]["median"]
+            for method in METHODS:
+                t = e[method]
+                L.append(f"| {key} ({e['targets']}) | {method} | {t['success']:.4f} | {t['us']['median']:.1f} | {t['us']['p99']:.1f} | "
+                         f"{t['iterations']['mean']:.2f} | {t['iterations']['max']:.0f} | {t['us']['median'] / base:.2f} |")
+        L.append("")
     c = res["cli"]
     L.append(f"CLI: `fabrikc solve` on one target, fresh process, warm compile cache: median **{c['median_s']:.2f} s** wall.\n")
     L.append("## Case 1 (Fig. 5): error against iteration\n")
@@ -528,6 +593,7 @@ def main(argv=None) -> int:
     results["scipy"] = bench_scipy(n_scipy, rng, say)
     results["batch"] = bench_batch(n_batch, say)
     results["budget"] = bench_budget(n, say)
+    results["tracking"] = bench_tracking(3 if args.quick else 21, say)
     results["cli"] = bench_cli(say)
     js.write_text(json.dumps(results, indent=1))
     write_markdown(results, md)
