@@ -126,3 +126,8 @@ def test_history_plot_api(case1):
     theta_lines = axes[1].get_lines()
     assert len(theta_lines) == 3
     assert theta_lines[0].get_ydata()[-1] == pytest.approx(math.degrees(rec.result.configuration.theta[0]))
+    # the returned solution is drawn at its iteration count, after the Gauss–Newton steps
+    returned = axes[0].get_lines()[1]
+    assert rec.result.iterations > len(rec.result.history) - 1
+    assert list(returned.get_xdata()) == [len(rec.result.history) - 1, rec.result.iterations]
+    assert theta_lines[0].get_xdata()[-1] == rec.result.iterations

@@ -176,14 +176,17 @@ def draw_history(axes: Sequence[Any], trace: Trace) -> None:
     robot = trace.robot
     hist = list(trace.result.history if trace.result.history is not None else [])
     final_err = trace.result.position_error
+    # The returned solution at its iteration count: after the reaching iterations come the
+    # Gauss–Newton steps (and any escape's iterations), which the history does not hold.
+    last = max(trace.result.iterations, len(hist) - 1)
     ax_err.semilogy(range(len(hist)), np.maximum(hist, 1e-16), marker="o", markersize=3, label="reaching")
-    ax_err.semilogy([len(hist) - 1, len(hist)], [max(hist[-1], 1e-16) if hist else final_err, max(final_err, 1e-16)],
+    ax_err.semilogy([len(hist) - 1, last], [max(hist[-1], 1e-16) if hist else final_err, max(final_err, 1e-16)],
                     color="tab:green", marker="s", markersize=4, label="returned")
     ax_err.set_ylabel(f"position error ({robot.units})")
     ax_err.legend(fontsize=7)
     cfgs = [c.as_array() for c in trace.configurations()] + [trace.result.configuration.as_array()]
     arr = np.array(cfgs)
-    its = np.arange(len(cfgs))
+    its = np.append(np.arange(len(cfgs) - 1), last)
     for i, seg in enumerate(robot.segments):
         if seg.type is SegmentType.CONTINUUM:
             ax_th.plot(its, np.degrees(arr[:, i, 0]), label=f"segment {i}")
@@ -196,6 +199,10 @@ def draw_history(axes: Sequence[Any], trace: Trace) -> None:
     ax_len.set_xlabel("iteration")
     for a in (ax_th, ax_de, ax_len):
         a.legend(fontsize=7)
+    from matplotlib.ticker import MaxNLocator
+
+    for a in axes:
+        a.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
 def _figure(width: float, height: float):
