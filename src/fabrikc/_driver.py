@@ -183,7 +183,8 @@ def solve_packed(blob, init_cfg, out, x, y, z, zx, zy, zz, has_dir, tol, max_ite
     method, default (1: init_cfg is the straight start, see ``default_start``): ints;
     tol: float. The history is recorded as far as ``out`` has room.
     out: (N_INFO + 3n [+ max_iter + 1]) receives [info | cfg (n, 3) row-major | history].
-    Returns 0, or a fault code of ``checked_target``.
+    Returns 0, a fault code of ``checked_target``, or -4: init_cfg not finite (checked
+    here, not in Python, where it cost more than a microsecond).
     """
     n = blob.shape[0] - 4
     base = np.empty((4, 4))
@@ -198,6 +199,11 @@ def solve_packed(blob, init_cfg, out, x, y, z, zx, zy, zz, has_dir, tol, max_ite
     cfg = out[N_INFO : N_INFO + 3 * n].reshape((n, 3))
     hist = out[N_INFO + 3 * n :]
     info[:] = 0.0
+    for i in range(n):
+        for c in range(3):
+            if not math.isfinite(init_cfg[i, c]):
+                info[I_ITER] = -4
+                return -4
     inputs = np.empty(6 + N_PARAMS)
     inputs[0] = x
     inputs[1] = y

@@ -245,6 +245,8 @@ def _raise_input_fault(code: int, target: Sequence[float]) -> None:
         raise InputError(f"target position must be finite, got {list(target[0:3])}")
     if code == -2:
         raise InputError(f"target direction must be finite, got {list(target[3:6])}")
+    if code == -4:
+        raise InputError("values must be finite", location="initial")
     raise InputError(f"target direction must be non-zero, got {list(target[3:6])}")
 
 
@@ -271,11 +273,13 @@ def _as_configuration(robot: Robot, configuration: Any) -> Configuration:
     return Configuration.from_array(robot, configuration)
 
 
-def _initial_array(robot: Robot, initial: Any) -> np.ndarray:
+def _initial_array(robot: Robot, initial: Any, *, check_finite: bool = True) -> np.ndarray:
     """The start configuration as the kernels take it: (n, 3) float64, C order, read-only.
 
     Always the same array type, so a user's start does not compile a second
     version of the kernels (read-only and writable arrays are different types).
+    ``check_finite=False``: an (n, 3) float array is not checked for NaN and inf here
+    (``solve_packed`` does it, and ``solve`` then raises the same error).
     """
     if initial is None:
         return robot.straight_array
@@ -283,7 +287,7 @@ def _initial_array(robot: Robot, initial: Any) -> np.ndarray:
         return initial._rows  # fast path (a control loop's previous result): already checked, read-only
     if type(initial) is np.ndarray and initial.dtype == np.float64 and initial.shape == (robot.n_segments, 3):
         arr = initial.copy()  # fast path for an (n, 3) array: the same checks as Configuration's, cheaper
-        if np.isfinite(arr).all():
+        if not check_finite or np.isfinite(arr).all():
             arr.setflags(write=False)
             return arr
     arr = _as_configuration(robot, initial).as_array()  # validates, with its error messages
@@ -343,13 +347,15 @@ def solve(
     """
     code = _check_options(tol, max_iter, method)
     x, y, z, zx, zy, zz = target = _target_floats(position, direction)
-    init = _initial_array(robot, initial)
+    init = _initial_array(robot, initial, check_finite=False)
     out = np.empty(N_INFO + 3 * robot.n_segments + (max_iter + 1 if history else 0))
     fault = solve_packed(
         robot.kernel_blob, init, out, x, y, z, zx, zy, zz,
         0 if direction is None else 1, float(tol), int(max_iter), code, 1 if initial is None else 0,
     )
     if fault:
+        if fault == -4:
+            _as_configuration(robot, initial)  # raises, as for any configuration that is not finite
         _raise_input_fault(fault, target)
     result = SolveResult(robot, out, tol, method, history)
     if strict and not result.converged:
