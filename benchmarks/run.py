@@ -387,34 +387,37 @@ def tracking_path(robot, n_waypoints, steps, rng):
     return np.array(P), np.array(Z)
 
 
-def bench_tracking(n_waypoints, report):
+def bench_tracking(n_waypoints, report, rounds=3):
     """A control loop: every solve starts from the method's own previous solution
     (as a caller passes ``initial``), along a path whose poses are about 1 % of the
-    configuration ranges apart; the methods take turns in blocks of BLOCK targets."""
+    configuration ranges apart; the methods take turns in blocks of BLOCK targets.
+    The path is run ``rounds`` times (the solves are deterministic, so every round
+    solves the same problems); a pose's time is the median of its rounds."""
     out = {}
     rng = np.random.default_rng(17)
     for name in ("case1", "case2"):
         robot = fabrikc.load_robot(EXAMPLES / f"{name}.toml")
         P, Z = tracking_path(robot, n_waypoints, 100, rng)
         n = len(P)
-        cur = {m: fabrikc.solve(robot, P[0], Z[0], method=m).configuration for m in METHODS}
         cfgs = {m: np.empty((n, robot.n_segments, 3)) for m in METHODS}
         its = {m: np.empty(n) for m in METHODS}
-        secs = {m: np.empty(n) for m in METHODS}
-        for start in range(0, n, BLOCK):
-            for m in METHODS:
-                for i in range(start, min(start + BLOCK, n)):
-                    t0 = time.perf_counter()
-                    res = fabrikc.solve(robot, P[i], Z[i], initial=cur[m], method=m)
-                    secs[m][i] = time.perf_counter() - t0
-                    cfgs[m][i] = res.configuration.as_array()
-                    its[m][i] = res.iterations
-                    if res.converged:
-                        cur[m] = res.configuration
+        secs = {m: np.empty((rounds, n)) for m in METHODS}
+        for k in range(rounds):
+            cur = {m: fabrikc.solve(robot, P[0], Z[0], method=m).configuration for m in METHODS}
+            for start in range(0, n, BLOCK):
+                for m in METHODS:
+                    for i in range(start, min(start + BLOCK, n)):
+                        t0 = time.perf_counter()
+                        res = fabrikc.solve(robot, P[i], Z[i], initial=cur[m], method=m)
+                        secs[m][k, i] = time.perf_counter() - t0
+                        cfgs[m][i] = res.configuration.as_array()
+                        its[m][i] = res.iterations
+                        if res.converged:
+                            cur[m] = res.configuration
         entry = {"targets": n}
         for m in METHODS:
             ok = verified(robot, cfgs[m], P, Z)
-            entry[m] = {"success": float(ok.mean()), "us": stats(1e6 * secs[m]), "iterations": stats(its[m])}
+            entry[m] = {"success": float(ok.mean()), "us": stats(1e6 * np.median(secs[m], axis=0)), "iterations": stats(its[m])}
         out[name] = entry
         report(f"tracking {name}: median us/call fabrikc {entry['fabrikc']['us']['median']:.1f} dls {entry['dls']['us']['median']:.1f}")
     return out
@@ -524,7 +527,8 @@ def write_markdown(res: dict, path: Path) -> None:
         L.append("### Tracking a path: every solve starts from the previous solution\n")
         L.append("A control loop passes the last solution as `initial`: the poses of a smooth path through random configurations "
                  "(bending vectors and lengths interpolated, about 1 % of their ranges apart), each method starting from its own "
-                 f"previous solution, taking turns in blocks of {BLOCK} targets. With direction.\n")
+                 f"previous solution, taking turns in blocks of {BLOCK} targets, in three rounds over the path (a pose's time is the "
+                 "median of its rounds). With direction.\n")
         L.append("| robot | method | success | median µs | p99 µs | mean it | max it | ratio of medians to FABRIKc |")
         L.append("|---|---|---|---|---|---|---|---|")
         for key, e in res["tracking"].items():
