@@ -5,8 +5,9 @@
   enforced by projection. No line search, no damping beyond a tiny
   singularity-robust term.
 - ``dls``: damped least squares / Levenberg–Marquardt on the same residual,
-  with adaptive damping, accept/reject, and an active set at the limits —
-  the honest rival.
+  with adaptive damping, accept/reject, an active set at the limits and, with
+  more variables than residuals, Broyden updates of the Jacobian between its
+  measurements — the honest rival.
 
 Variables are those of the Gauss–Newton finish (``_polish``): a bending vector
 b = θ(cos δ, sin δ) per continuum segment (limit: a disc), extensible lengths
@@ -56,6 +57,22 @@ def _residual(x, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e):
 
 
 @njit(cache=True, error_model="numpy")
+def _broyden_update(jac, x, xt, e, e2, rows):
+    """Broyden's rank-one update of jac (rows × nx) for the step x → xt, residuals e → e2."""
+    nx = x.shape[0]
+    ss = 0.0
+    for j in range(nx):
+        ss += (xt[j] - x[j]) ** 2
+    if ss > 0.0:
+        for i in range(rows):
+            miss = e2[i] - e[i]
+            for j in range(nx):
+                miss -= jac[i, j] * (xt[j] - x[j])
+            for j in range(nx):
+                jac[i, j] += miss * (xt[j] - x[j]) / ss
+
+
+@njit(cache=True, error_model="numpy")
 def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, hist):
     """Solve one target with ``jacobian`` or ``dls``; same outputs as ``solve_kernel``."""
     n = table.shape[0]
@@ -95,17 +112,33 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
     if nh > 0:
         hist[0] = pos
         n_hist = 1
+    # With more variables than residuals (position targets, long robots) DLS measures the
+    # Jacobian less often: Broyden updates after accepted steps, measured anew after a
+    # refused Broyden step or a poor one (the cost not below a quarter). A measurement costs
+    # nx residuals there; with as many residuals as variables (three-segment pose) measuring
+    # at every iteration was faster.
+    broyden = method == METHOD_DLS and nx > rows
+    jx = np.zeros((6, nx))  # with broyden, the Jacobian at x: measured, or Broyden-updated
+    have_jx = False
+    measured = False
     it = 0
     lam = 1e-3
     while it < max_iter and not (pos <= tol and (not has_dir or ang <= _DIR_TOL)) and nx > 0:
         it += 1
-        for j in range(nx):
-            for i in range(nx):
-                xt[i] = x[i]
-            xt[j] += _FD_STEP
-            _residual(xt, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e2)
-            for i in range(rows):
-                jac[i, j] = (e2[i] - e[i]) / _FD_STEP
+        if have_jx:
+            jac[:, :] = jx  # the step's copy, which the active set edits
+        else:
+            for j in range(nx):
+                for i in range(nx):
+                    xt[i] = x[i]
+                xt[j] += _FD_STEP
+                _residual(xt, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e2)
+                for i in range(rows):
+                    jac[i, j] = (e2[i] - e[i]) / _FD_STEP
+            measured = True
+            if broyden:
+                have_jx = True
+                jx[:, :] = jac
         if method == METHOD_DLS:
             # active set: variables on a limit that the step pushes outwards lose that freedom
             if not _damped_step(jac, e, rows, nx, lam, dx, work):
@@ -144,6 +177,11 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
         for i in range(rows):
             c2 += e2[i] * e2[i]
         if method != METHOD_DLS or c2 < cost:
+            if broyden:
+                _broyden_update(jx, x, xt, e, e2, rows)
+                measured = False
+                if c2 > 0.25 * cost:
+                    have_jx = False
             for j in range(nx):
                 x[j] = xt[j]
             for i in range(rows):
@@ -152,6 +190,8 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
             pos = p2
             ang = a2
             lam = max(lam * 0.3, 1e-12)
+        elif broyden and not measured:
+            have_jx = False  # a refused Broyden step: measure the Jacobian, damping as it was
         else:
             lam *= 10.0
             if lam > 1e8:
