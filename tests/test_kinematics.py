@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 import fabrikc
 from fabrikc import Configuration, Robot, Segment
-from fabrikc._kernels import link_factor, one_minus_cos_over, segment_transform, sinc
+from fabrikc._kernels import bend_frame, bend_of_direction, link_factor, one_minus_cos_over, segment_transform, sinc
 
 
 def _one(length=40.0, bend=180.0) -> Robot:
@@ -124,6 +124,30 @@ def test_small_angle_branches_are_finite_and_continuous(theta):
     # continuous with the straight segment: tip moves by about L·θ/2 sideways.
     assert math.hypot(T[0, 3], T[1, 3]) == pytest.approx(40.0 * theta / 2, rel=1e-6)
     assert T[2, 3] == pytest.approx(40.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("sxy", [0.0, 5e-324, 1e-300, 1e-16, 9e-16, 2e-15, 1e-12, 1e-6, 0.3, 1.0])
+@pytest.mark.parametrize("wz_sign", [1.0, -1.0])
+def test_bend_of_direction_near_straight_and_near_pi(sxy, wz_sign):
+    # The bend that turns the base axis onto w, its cosines and sines taken from w itself:
+    # consistent with θ, δ, finite at θ = 0 and π (δ kept there), and bend_frame maps z onto w.
+    phi = 2.1
+    wx, wy = sxy * math.cos(phi), -sxy * math.sin(phi)
+    wz = wz_sign * math.sqrt(max(1.0 - sxy * sxy, 0.0))
+    t, d, ct, st, cd, sd = bend_of_direction(wx, wy, wz, -0.4)
+    assert all(math.isfinite(v) for v in (t, d, ct, st, cd, sd))
+    assert t == pytest.approx(math.atan2(sxy, wz), abs=1e-15)
+    assert (ct, st) == pytest.approx((math.cos(t), math.sin(t)), abs=1e-15)
+    assert d == pytest.approx(phi if sxy > 1e-15 else -0.4, abs=1e-12)
+    assert (cd, sd) == pytest.approx((math.cos(d), math.sin(d)), abs=1e-12)
+    R = np.eye(3)
+    bend_frame(R, ct, st, cd, sd)
+    np.testing.assert_allclose(R[:, 2], [wx, wy, wz], atol=3e-15)  # below 1e-15 sideways, the kept plane
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-15)
+
+
+def test_bend_of_direction_of_no_direction_is_no_bend():
+    assert bend_of_direction(0.0, 0.0, 0.0, 0.5) == pytest.approx((0.0, 0.5, 1.0, 0.0, math.cos(0.5), math.sin(0.5)))
 
 
 def test_base_frame_is_applied(case1):

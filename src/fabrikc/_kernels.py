@@ -296,7 +296,9 @@ def params_from_cfg(table, cfg, cidx, gap_of, gmin, gmax, th, de, L, S):
             t = -t
             d = d + math.pi
         th[k] = t
-        de[k] = math.atan2(math.sin(d), math.cos(d))
+        if not -math.pi < d <= math.pi:
+            d = math.atan2(math.sin(d), math.cos(d))  # into (-π, π]
+        de[k] = d
         L[k] = _clip(cfg[i, 2], table[i, 1], table[i, 2])
 
 
@@ -348,6 +350,27 @@ def to_local(R, zx, zy, zz):
     )
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def bend_of_direction(wx, wy, wz, de_old):
+    """The bend (θ, δ, cos θ, sin θ, cos δ, sin δ) that turns a segment's base axis onto
+    the direction w given in its base frame (eqs. 6, 7): the cosines and sines come from w
+    itself, without a round trip through the angles. δ is free where θ = 0 (or π): de_old
+    is kept there.
+    """
+    sxy = math.sqrt(wx * wx + wy * wy)
+    norm = math.sqrt(sxy * sxy + wz * wz)
+    t = math.atan2(sxy, wz)
+    if norm > 0.0:
+        ct = wz / norm
+        st = sxy / norm
+    else:  # not a direction: no bend
+        ct = 1.0
+        st = 0.0
+    if sxy > 1e-15:
+        return t, math.atan2(-wy, wx), ct, st, wx / sxy, -wy / sxy
+    return t, de_old, ct, st, math.cos(de_old), math.sin(de_old)
+
+
 @njit(cache=True, error_model="numpy")
 def chain_from_params(base, th, de, L, S, l, J, D, derive_last, zx, zy, zz, R):
     """Place the joint chain for the parameters; return the tip position (x, y, z).
@@ -370,17 +393,18 @@ def chain_from_params(base, th, de, L, S, l, J, D, derive_last, zx, zy, zz, R):
     for k in range(m):
         if derive_last and k == m - 1:
             wx, wy, wz = to_local(R, zx, zy, zz)
-            sxy = math.sqrt(wx * wx + wy * wy)
-            th[k] = math.atan2(sxy, wz)
-            if sxy > 1e-15:
-                de[k] = math.atan2(-wy, wx)  # eq. (6), on the direction
-        t = th[k]
-        lk = L[k] * link_factor(t)
+            th[k], de[k], ct, st, cd, sd = bend_of_direction(wx, wy, wz, de[k])
+        else:
+            ct = math.cos(th[k])
+            st = math.sin(th[k])
+            cd = math.cos(de[k])
+            sd = math.sin(de[k])
+        lk = L[k] * link_factor(th[k])
         l[k] = lk
         J[k, 0] = px + lk * D[k, 0]
         J[k, 1] = py + lk * D[k, 1]
         J[k, 2] = pz + lk * D[k, 2]
-        bend_frame(R, math.cos(t), math.sin(t), math.cos(de[k]), math.sin(de[k]))  # eq. (2)
+        bend_frame(R, ct, st, cd, sd)  # eq. (2)
         D[k + 1, 0] = R[0, 2]
         D[k + 1, 1] = R[1, 2]
         D[k + 1, 2] = R[2, 2]
@@ -403,9 +427,5 @@ def angles_from_chain(base, D, th, de, R):
             R[r, c] = base[r, c]
     for k in range(m):
         wx, wy, wz = to_local(R, D[k + 1, 0], D[k + 1, 1], D[k + 1, 2])
-        sxy = math.sqrt(wx * wx + wy * wy)
-        t = math.atan2(sxy, wz)
-        th[k] = t
-        if sxy > 1e-15:
-            de[k] = math.atan2(-wy, wx)
-        bend_frame(R, math.cos(t), math.sin(t), math.cos(de[k]), math.sin(de[k]))
+        th[k], de[k], ct, st, cd, sd = bend_of_direction(wx, wy, wz, de[k])
+        bend_frame(R, ct, st, cd, sd)
