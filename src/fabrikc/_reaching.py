@@ -417,53 +417,43 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
         bent = 0.0
         for k in range(m):
             bent = max(bent, th[k])
-        if limited and err > tol and err < switch and bent >= _WARM_MIN_BEND and it < max_iter:
-            # A bent start already near the target (in a control loop, the previous
-            # solution): finish it with Gauss–Newton at once; a reaching iteration first
-            # costs more than a step and brings it no nearer. Not from a straight start
-            # (the default): there the tip's shortening is second order in the bends,
-            # invisible to the Jacobian, and the reaching phases do better.
-            _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
-            e2, steps = polish(
-                base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, tol, min(_POLISH_STEPS, max_iter - it), l, J, D, R
-            )
-            it += steps
-            polish_steps += steps
-            if e2 <= tol:
-                best_err = e2
-                _copy_chain(D, L, S, best_D, best_L, best_S)
-                err = e2
-            else:
-                # Not there: forget the attempt and reach from the start as usual.
-                _load_chain(base, best_D, best_L, best_S, th, de, L, S, R)
-                chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
+        # A bent start already near the target (in a control loop, the previous solution)
+        # goes to the Gauss–Newton finish at once; a reaching iteration first costs more
+        # than a step and brings it no nearer. Not a straight start (the default): there
+        # the tip's shortening is second order in the bends, invisible to the Jacobian,
+        # and the reaching phases do better.
+        warm = limited and err > tol and err < switch and bent >= _WARM_MIN_BEND
         while err > tol and it < max_iter:
-            forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
-            if n_trace < nt:
-                _snapshot(trace, n_trace, base, J, D, l, L, S)
-                n_trace += 1
-            px, py, pz = backward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
-            if n_trace < nt:
-                _snapshot(trace, n_trace, base, J, D, l, L, S)
-                n_trace += 1
-            it += 1
-            run_it += 1
-            err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)
-            if n_hist < nh:
-                hist[n_hist] = err
-                n_hist += 1
-            if not limited or err < best_err:
-                best_err = err
-                _copy_chain(D, L, S, best_D, best_L, best_S)
-            if not limited or err <= tol:
-                continue
-            stalled = False
-            if run_it % _WINDOW == 0:
-                stalled = err > _RHO * window_err
-                window_err = err
-            near = err < switch and not polished
-            if not (stalled or near):
-                continue
+            if warm:
+                warm = False
+                stalled = False
+            else:
+                forward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
+                if n_trace < nt:
+                    _snapshot(trace, n_trace, base, J, D, l, L, S)
+                    n_trace += 1
+                px, py, pz = backward_phase(base, tp, tz, has_dir, limited, bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, th, L, S, l, J, D)
+                if n_trace < nt:
+                    _snapshot(trace, n_trace, base, J, D, l, L, S)
+                    n_trace += 1
+                it += 1
+                run_it += 1
+                err = math.sqrt((px - tp[0]) ** 2 + (py - tp[1]) ** 2 + (pz - tp[2]) ** 2)
+                if n_hist < nh:
+                    hist[n_hist] = err
+                    n_hist += 1
+                if not limited or err < best_err:
+                    best_err = err
+                    _copy_chain(D, L, S, best_D, best_L, best_S)
+                if not limited or err <= tol:
+                    continue
+                stalled = False
+                if run_it % _WINDOW == 0:
+                    stalled = err > _RHO * window_err
+                    window_err = err
+                near = err < switch and not polished
+                if not (stalled or near):
+                    continue
             # Close to the target (or stalled): finish the best shape so far with
             # damped Gauss–Newton, which converges faster than the linear tail of
             # the reaching iteration ...
@@ -481,8 +471,9 @@ def solve_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, method, 
                 err = e2
                 break
             if not stalled:
-                # Not there yet: forget the attempt, go on reaching from the same chain.
-                polished = True
+                # Not there yet: forget the attempt, go on reaching from the same chain
+                # (after an attempt from the start itself, another may follow when near).
+                polished = run_it > 0
                 _load_chain(base, keep_D, keep_L, keep_S, th, de, L, S, R)
                 chain_from_params(base, th, de, L, S, l, J, D, False, 0.0, 0.0, 0.0, R)
                 continue
