@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from ._kernels import cfg_from_params, chain_layout, params_from_cfg
-from ._polish import _damped_step, _project, _tip_x, length_bounds, pack, unpack, variables
+from ._polish import _damped_step, _project, _tip_x, broyden_update, length_bounds, pack, unpack, variables
 
 METHOD_JACOBIAN = 2
 METHOD_DLS = 3
@@ -54,22 +54,6 @@ def _residual(x, ext_pos, var_pos, base, tp, tz, has_dir, L, S, scale, R, e):
         dot = R[0, 2] * tz[0] + R[1, 2] * tz[1] + R[2, 2] * tz[2]
         ang = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot)
     return pos, ang
-
-
-@njit(cache=True, error_model="numpy")
-def _broyden_update(jac, x, xt, e, e2, rows):
-    """Broyden's rank-one update of jac (rows × nx) for the step x → xt, residuals e → e2."""
-    nx = x.shape[0]
-    ss = 0.0
-    for j in range(nx):
-        ss += (xt[j] - x[j]) ** 2
-    if ss > 0.0:
-        for i in range(rows):
-            miss = e2[i] - e[i]
-            for j in range(nx):
-                miss -= jac[i, j] * (xt[j] - x[j])
-            for j in range(nx):
-                jac[i, j] += miss * (xt[j] - x[j]) / ss
 
 
 @njit(cache=True, error_model="numpy")
@@ -178,7 +162,7 @@ def baseline_kernel(table, base, tp, tz, has_dir, init_cfg, tol, max_iter, metho
             c2 += e2[i] * e2[i]
         if method != METHOD_DLS or c2 < cost:
             if broyden:
-                _broyden_update(jx, x, xt, e, e2, rows)
+                broyden_update(jx, x, xt, e, e2, rows)
                 measured = False
                 if c2 > 0.25 * cost:
                     have_jx = False

@@ -178,6 +178,22 @@ def _step(jac, r, rows, nx, mu, x, xt, dx, work):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def broyden_update(jac, x, xt, e, e2, rows):
+    """Broyden's rank-one update of jac (rows × nx) for the step x → xt, residuals e → e2."""
+    nx = x.shape[0]
+    ss = 0.0
+    for j in range(nx):
+        ss += (xt[j] - x[j]) ** 2
+    if ss > 0.0:
+        for i in range(rows):
+            miss = e2[i] - e[i]
+            for j in range(nx):
+                miss -= jac[i, j] * (xt[j] - x[j])
+            for j in range(nx):
+                jac[i, j] += miss * (xt[j] - x[j]) / ss
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def variables(nb, Lmin, Lmax, gmin, gmax):
     """Layout of the variables: (ext_pos, var_pos, nx, scale).
 
@@ -393,28 +409,11 @@ def polish(base, tp, tz, has_dir, bmax, Lmin, Lmax, gmin, gmax, th, de, L, S, to
             e2 = math.sqrt((qx - tp[0]) ** 2 + (qy - tp[1]) ** 2 + (qz - tp[2]) ** 2)
             if e2 < err and not (has_dir and qt > bmax[m - 1] + 1e-12):
                 # Broyden update of the Jacobian with the accepted step.
-                ss = 0.0
-                for j in range(nx):
-                    ss += (xt[j] - x[j]) ** 2
-                if ss > 0.0:
-                    dr0 = qx - px
-                    dr1 = qy - py
-                    dr2 = qz - pz
-                    dr3 = qt - t_last
-                    for i in range(4):
-                        pred = 0.0
-                        for j in range(nx):
-                            pred += jac[i, j] * (xt[j] - x[j])
-                        if i == 0:
-                            miss = dr0 - pred
-                        elif i == 1:
-                            miss = dr1 - pred
-                        elif i == 2:
-                            miss = dr2 - pred
-                        else:
-                            miss = dr3 - pred
-                        for j in range(nx):
-                            jac[i, j] += miss * (xt[j] - x[j]) / ss
+                r2[0] = qx - tp[0]
+                r2[1] = qy - tp[1]
+                r2[2] = qz - tp[2]
+                r2[3] = qt
+                broyden_update(jac, x, xt, r, r2, 4)
                 exact = False
                 for j in range(nx):
                     x[j] = xt[j]
