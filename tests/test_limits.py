@@ -23,10 +23,11 @@ def _angle(a, b):
 
 
 def _assert_solved(robot, result, p, z):
-    """Independent check of a claimed solution: FK of the returned configuration, its limits."""
+    """Independent check of a claimed solution: FK of the returned configuration, its limits
+    (z None: a position-only target)."""
     assert result.converged
     tip, direction = _fk(robot, result.configuration)
-    assert np.linalg.norm(tip - p) <= 1e-3 and _angle(direction, z) <= 1e-6
+    assert np.linalg.norm(tip - p) <= 1e-3 and (z is None or _angle(direction, z) <= 1e-6)
     assert result.configuration.within_limits()
 
 
@@ -99,12 +100,7 @@ def test_random_robots_from_a_start_near_the_solution(robot, seed, with_directio
     d = z if with_direction else None
     result = fabrikc.solve(robot, p, d, initial=start, max_iter=400)
     assert result.iterations <= 400
-    if d is None:
-        assert result.converged
-        tip, _ = _fk(robot, result.configuration)
-        assert np.linalg.norm(tip - p) <= 1e-3 and result.configuration.within_limits()
-    else:
-        _assert_solved(robot, result, p, z)
+    _assert_solved(robot, result, p, d)
 
 
 def test_random_robot_family_success_rate():

@@ -172,6 +172,8 @@ def draw_history(axes: Sequence[Any], trace: Trace) -> None:
     ``axes``: four 2D axes (error, θ, δ, L). The last point of each curve is the
     returned solution (after any Gauss–Newton finish).
     """
+    from matplotlib.ticker import MaxNLocator
+
     ax_err, ax_th, ax_de, ax_len = axes
     robot = trace.robot
     hist = list(trace.result.history if trace.result.history is not None else [])
@@ -199,8 +201,6 @@ def draw_history(axes: Sequence[Any], trace: Trace) -> None:
     ax_len.set_xlabel("iteration")
     for a in (ax_th, ax_de, ax_len):
         a.legend(fontsize=7)
-    from matplotlib.ticker import MaxNLocator
-
     for a in axes:
         a.xaxis.set_major_locator(MaxNLocator(integer=True))
 
