@@ -1,0 +1,159 @@
+"""The decorators of the compiled core, and its on-disk cache keyed on all of the core's sources.
+
+Four kinds of kernel, all ``numba.njit`` with ``error_model="numpy"`` (a float division
+carries no zero check; each division in the core is guarded by its own small-value branch):
+
+- :func:`entry_kernel`: called from Python, wrapped and cached on disk (``entry``);
+- :func:`kernel`: allocates (workspaces, views), with numba's runtime;
+- :func:`leaf_kernel`: allocates nothing and returns no arrays, compiled without numba's
+  reference counting, which would otherwise cost more than the arithmetic on every array
+  taken from a NamedTuple (a reaching iteration 2.5 µs instead of 0.7 µs);
+- :func:`inlined_kernel`: a short step or builder, inlined into its callers by numba.
+
+Only entries are cached: the machine code of what they call is inside theirs. numba
+keys a cached kernel on its own source file only, so an entry whose callee in another
+module changed would load stale machine code; the locator below gives every kernel of
+``fabrikc._core`` one source stamp, a hash of all the core's ``.py`` files, so that an
+edit to any of them invalidates the whole cache at the next call.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, TypeVar
+
+from numba import njit
+from numba.core import caching, event
+
+__all__ = ["entry_kernel", "kernel", "leaf_kernel", "inlined_kernel", "parallel_kernel", "CORE_DIR", "core_source_hash", "compile_notice"]
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+CORE_DIR = Path(__file__).resolve().parent
+
+
+def core_source_hash() -> str:
+    """SHA-256 over the names and contents of every ``.py`` file of the core, in name order."""
+    digest = hashlib.sha256()
+    for path in sorted(CORE_DIR.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+_STAMP = core_source_hash()
+
+
+def _caching_class(*names: str) -> Any:
+    """A class of numba's cache machinery by its public name, or its older underscored one."""
+    for name in names:
+        found = getattr(caching, name, None)
+        if found is not None:
+            return found
+    raise ImportError(f"numba.core.caching has none of {', '.join(names)}: this numba is not supported")
+
+
+_CacheImpl = _caching_class("CacheImpl", "_CacheImpl")
+_InTree = _caching_class("InTreeCacheLocator", "_InTreeCacheLocator")
+_UserWide = _caching_class("UserWideCacheLocator", "_UserWideCacheLocator")
+
+
+def _in_core(py_file: str) -> bool:
+    return Path(py_file).resolve().parent == CORE_DIR
+
+
+class CoreInTreeLocator(_InTree):  # type: ignore[misc]
+    """The core's ``__pycache__``, stamped with the hash of all core sources."""
+
+    def get_source_stamp(self) -> str:
+        return _STAMP
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        return super().from_function(py_func, py_file) if _in_core(py_file) else None
+
+
+class CoreUserWideLocator(_UserWide):  # type: ignore[misc]
+    """The user-wide numba cache (an install without a writable tree), stamped likewise."""
+
+    def get_source_stamp(self) -> str:
+        return _STAMP
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        return super().from_function(py_func, py_file) if _in_core(py_file) else None
+
+
+for _cls in (CoreUserWideLocator, CoreInTreeLocator):
+    if _cls not in _CacheImpl._locator_classes:
+        _CacheImpl._locator_classes.insert(0, _cls)
+
+
+#: Kernels called only from other kernels: no CPython or C wrapper (generating the wrapper of a
+#: kernel that takes NamedTuples of arrays costs more compile time than the kernel itself) and no
+#: cache of their own (the entry's cached machine code holds theirs).
+_INTERNAL: dict[str, Any] = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+
+
+def entry_kernel(func: F) -> F:
+    """A kernel called from Python: wrapped, and cached on disk."""
+    return njit(cache=True, error_model="numpy", _nrt=True)(func)  # type: ignore[no-any-return]
+
+
+def kernel(func: F) -> F:
+    """A kernel that allocates: with numba's runtime, even when a leaf kernel calls it (numba
+    would otherwise inherit the caller's setting)."""
+    return njit(error_model="numpy", _nrt=True, **_INTERNAL)(func)  # type: ignore[no-any-return]
+
+
+def leaf_kernel(func: F) -> F:
+    """A kernel that allocates nothing and returns no array: without numba's runtime."""
+    return njit(error_model="numpy", _nrt=False, **_INTERNAL)(func)  # type: ignore[no-any-return]
+
+
+def inlined_kernel(func: F) -> F:
+    """A kernel inlined into its callers by numba, taking on their runtime setting.
+
+    For steps called from one place and for builders: every compiled function re-optimizes
+    the machine code of all the functions it calls (numba links them in), so each level of
+    calls costs compile time; and views built inside the allocating caller cost no
+    reference counts across a call.
+    """
+    return njit(error_model="numpy", inline="always", **_INTERNAL)(func)  # type: ignore[no-any-return]
+
+
+def parallel_kernel(func: F) -> F:
+    """An entry kernel whose ``prange`` loops are spread over numba's threads."""
+    return njit(cache=True, parallel=True, error_model="numpy", _nrt=True)(func)  # type: ignore[no-any-return]
+
+
+class _CompileNotice(event.Listener):  # type: ignore[misc]
+    """Prints one line on stderr at the first compilation it hears of."""
+
+    def __init__(self, what: str) -> None:
+        self.what = what
+        self.shown = False
+
+    def on_start(self, ev: Any) -> None:
+        if not self.shown:
+            self.shown = True
+            sys.stderr.write(f"fabrikc: compiling the {self.what} (once per install, about 20 s) ...\n")
+            sys.stderr.flush()
+
+    def on_end(self, ev: Any) -> None:
+        pass
+
+
+@contextmanager
+def compile_notice(what: str) -> Iterator[None]:
+    """Within this block, say on stderr once if numba compiles (not when it loads the cache).
+
+    numba raises its ``numba:compile`` event only for a real compilation, after a
+    cache miss, so a warm install prints nothing.
+    """
+    with event.install_listener("numba:compile", _CompileNotice(what)):
+        yield

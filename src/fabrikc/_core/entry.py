@@ -1,0 +1,244 @@
+"""The one flat boundary between Python and the kernels.
+
+``solve_packed`` (one target, the per-call API), ``trace_one`` (one target, the chain
+recorded) and ``solve_many`` (many targets in parallel) take flat arrays and scalars in
+the layouts of ``layout``, check the inputs, pick the method's kernel, and verify the
+returned configuration by independent forward kinematics (``geometry.forward_frames``,
+eqs. 1–2, not the solver's joint chain) before reporting it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+import numpy as np
+from numba import prange
+
+from ._jit import entry_kernel, inlined_kernel, kernel, parallel_kernel
+from .baselines import baseline_space, solve_baseline
+from .geometry import forward_frames
+from .layout import N_INFO, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, MethodCode, Param, read_blob, read_params, write_info
+from .paper import paper_space, solve_paper
+from .problem import Outputs, Problem, problem_of
+from .strategy import fabrikc_space, solve_fabrikc
+from .target import target_of
+
+__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "default_start", "verify", "checked_target"]
+
+
+@kernel
+def verify(table, base, cfg, target, has_dir, info):
+    """Fill info's POS_ERR, DIR_ERR, LIMITS_OK and TIP from the forward kinematics of cfg."""
+    frames = forward_frames(table, base, cfg)
+    n = table.shape[0]
+    tip = frames[n]
+    ex = tip[0, 3] - target[0]
+    ey = tip[1, 3] - target[1]
+    ez = tip[2, 3] - target[2]
+    info[Info.POS_ERR] = math.sqrt(ex * ex + ey * ey + ez * ez)
+    if has_dir:
+        zx = target[3]
+        zy = target[4]
+        zz = target[5]
+        zn = math.sqrt(zx * zx + zy * zy + zz * zz)
+        cx = tip[1, 2] * zz - tip[2, 2] * zy
+        cy = tip[2, 2] * zx - tip[0, 2] * zz
+        cz = tip[0, 2] * zy - tip[1, 2] * zx
+        dot = tip[0, 2] * zx + tip[1, 2] * zy + tip[2, 2] * zz
+        info[Info.DIR_ERR] = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz) / zn, dot / zn)
+    else:
+        info[Info.DIR_ERR] = 0.0
+    ok = True
+    for i in range(n):
+        ln = cfg[i, 2]
+        if ln < table[i, Col.LENGTH_MIN] - 1e-9 or ln > table[i, Col.LENGTH_MAX] + 1e-9:
+            ok = False
+        if table[i, Col.KIND] == Kind.CONTINUUM.value and (cfg[i, 0] < -1e-9 or cfg[i, 0] > table[i, Col.BEND_LIMIT] + 1e-9):
+            ok = False
+    info[Info.LIMITS_OK] = 1.0 if ok else 0.0
+    for r in range(3):
+        info[Info.TIP + r] = tip[r, 3]
+        info[Info.TIP_DIR + r] = tip[r, 2]
+
+
+@kernel
+def default_start(table, base, straight, target):
+    """The default start: straight, every variable length (feed, extensible segment,
+    straight range) at one common fraction of its range, chosen so that the straight
+    robot is as long as the target is far from the base origin (clipped to the ranges).
+
+    A start much longer than the target is far drives the limited reaching phases
+    into a wrong basin (the feed runs out to its end with the bends pinned on their
+    limits): on case 2 the mid-range start stalled on 2 % of position targets.
+    """
+    n = table.shape[0]
+    start = straight.copy()
+    lo = 0.0
+    span = 0.0
+    for i in range(n):
+        lo += table[i, Col.LENGTH_MIN]
+        span += table[i, Col.LENGTH_MAX] - table[i, Col.LENGTH_MIN]
+    if span > 0.0:
+        dx = target[0] - base[0, 3]
+        dy = target[1] - base[1, 3]
+        dz = target[2] - base[2, 3]
+        frac = min(max((math.sqrt(dx * dx + dy * dy + dz * dz) - lo) / span, 0.0), 1.0)
+        for i in range(n):
+            start[i, 2] = table[i, Col.LENGTH_MIN] + frac * (table[i, Col.LENGTH_MAX] - table[i, Col.LENGTH_MIN])
+    return start
+
+
+@kernel
+def checked_target(values, has_dir, target):
+    """Copy values[:6] to target, the direction normalized; return a Fault code.
+
+    The input checks live here, not in Python, so that a call stays cheap.
+    """
+    for i in range(6):
+        target[i] = values[i]
+    for i in range(3):
+        if not math.isfinite(target[i]):
+            return Fault.POSITION_NOT_FINITE
+    if has_dir:
+        for i in range(3, 6):
+            if not math.isfinite(target[i]):
+                return Fault.DIRECTION_NOT_FINITE
+        norm = math.sqrt(target[3] ** 2 + target[4] ** 2 + target[5] ** 2)
+        if not norm > 1e-12:
+            return Fault.DIRECTION_ZERO
+        for i in range(3, 6):
+            target[i] /= norm
+    return Fault.NONE
+
+
+class Prepared(NamedTuple):
+    """A checked call: the problem, its start (a writable copy), target (6,) and info (N_INFO,)."""
+
+    pb: Problem
+    start: np.ndarray
+    target: np.ndarray
+    info: np.ndarray
+
+
+@inlined_kernel
+def _prepare(table, base, start, values, params, out, info):
+    """The problem of a checked target (6,): params (N_PARAMS,) read, the default start fitted."""
+    has_dir, default, opts = read_params(params)
+    # A writable copy either way: one array type below, so one compiled version of each kernel.
+    start = default_start(table, base, start, values) if default else start.copy()
+    return Prepared(problem_of(table, base, target_of(values, has_dir), opts, out), start, values, info)
+
+
+@inlined_kernel
+def _report(pr, kinfo):
+    """The solver's counts and the independent check of its configuration into info."""
+    write_info(pr.info, kinfo)
+    verify(pr.pb.table, pr.pb.base, pr.pb.out.cfg, pr.target, pr.pb.tgt.has_dir, pr.info)
+
+
+@inlined_kernel
+def _solve_any(pr):
+    """Solve by whichever method the problem names (the batch and trace entries)."""
+    pb = pr.pb
+    method = pb.opts.method
+    if method == MethodCode.JACOBIAN.value or method == MethodCode.DLS.value:
+        kinfo = solve_baseline(pb, baseline_space(pb.lim, pb.tgt.has_dir), pr.start)
+    elif method == MethodCode.PAPER.value:
+        kinfo = solve_paper(pb, paper_space(pb), pr.start)
+    else:
+        kinfo = solve_fabrikc(pb, fabrikc_space(pb), pr.start)
+    _report(pr, kinfo)
+
+
+@inlined_kernel
+def _packed(blob, start, out, values, options):
+    """The per-call entries' checks: (fault value, Prepared). ``values``: the target's six
+    floats; ``options``: (has_dir, tol, max_iter, method, default) as the entries take them."""
+    base, table = read_blob(blob)
+    n = table.shape[0]
+    info = out[:N_INFO]
+    for i in range(N_INFO):
+        info[i] = 0.0
+    has_dir, tol, max_iter, method, default = options
+    params = np.empty(N_PARAMS)
+    params[Param.HAS_DIR] = has_dir
+    params[Param.TOL] = tol
+    params[Param.MAX_ITER] = max_iter
+    params[Param.METHOD] = method
+    params[Param.SWITCH] = SWITCH_FRACTION
+    params[Param.DEFAULT_START] = default
+    target = np.empty(6)
+    fault = checked_target(values, has_dir != 0, target)
+    for i in range(n):
+        for c in range(3):
+            if not math.isfinite(start[i, c]):
+                fault = Fault.START_NOT_FINITE
+    info[Info.ITER] = fault.value
+    outs = Outputs(out[N_INFO : N_INFO + 3 * n].reshape((n, 3)), out[N_INFO + 3 * n :], np.empty((0, 1)))
+    return fault.value, _prepare(table, base, start, target, params, outs, info)
+
+
+# The per-call entries, one per method so that a first call compiles only its own method.
+# Their arguments are scalars, not tuples or arrays (the one place with more than eight
+# parameters): a tuple of them costs 0.4 µs more per call from Python, an array more still.
+# Each returns nothing but a Fault code's value (an int: a returned IntEnum member costs
+# microseconds to box). blob: the robot blob (layout.pack_blob); start (n, 3); (x, y, z),
+# (zx, zy, zz): the target position and direction; has_dir, max_iter, method (MethodCode),
+# default (1: start is the straight start, see ``default_start``): ints; tol: float. out:
+# (layout.output_size(n, history)) receives [info | cfg (n, 3) | history], the history as far
+# as ``out`` has room.
+
+
+@entry_kernel
+def solve_packed_fabrikc(blob, start, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method, default):
+    fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
+    if fault == Fault.NONE.value:
+        _report(pr, solve_fabrikc(pr.pb, fabrikc_space(pr.pb), pr.start))
+    return fault
+
+
+@entry_kernel
+def solve_packed_paper(blob, start, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method, default):
+    fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
+    if fault == Fault.NONE.value:
+        _report(pr, solve_paper(pr.pb, paper_space(pr.pb), pr.start))
+    return fault
+
+
+@entry_kernel
+def solve_packed_baseline(blob, start, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method, default):
+    fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
+    if fault == Fault.NONE.value:
+        _report(pr, solve_baseline(pr.pb, baseline_space(pr.pb.lim, pr.pb.tgt.has_dir), pr.start))
+    return fault
+
+
+#: The per-call entry of each MethodCode, by its value.
+SOLVE_PACKED = (solve_packed_paper, solve_packed_fabrikc, solve_packed_baseline, solve_packed_baseline)
+
+
+@entry_kernel
+def trace_one(blob, values, start, params, hist, trace):
+    """Solve the target values (6,) by params (layout.pack_params), recording the joint chain
+    after every phase into ``trace`` and the error into ``hist``. Returns (cfg, info)."""
+    base, table = read_blob(blob)
+    cfg = np.zeros((table.shape[0], 3))
+    info = np.zeros(N_INFO)
+    target = np.empty(6)
+    fault = checked_target(values, params[Param.HAS_DIR] != 0.0, target)
+    if fault != Fault.NONE:
+        info[Info.ITER] = fault.value
+        return cfg, info
+    _solve_any(_prepare(table, base, start, target, params, Outputs(cfg, hist, trace), info))
+    return cfg, info
+
+
+@parallel_kernel
+def solve_many(blob, targets, start, params, cfg_out, info_out):
+    """Solve checked targets (N, 6) in parallel over numba's threads into cfg_out (N, n, 3),
+    info_out (N, N_INFO)."""
+    base, table = read_blob(blob)
+    hist = np.empty(0)
+    trace = np.empty((0, 1))
+    for j in prange(targets.shape[0]):
+        _solve_any(_prepare(table, base, start, targets[j], params, Outputs(cfg_out[j], hist, trace), info_out[j]))

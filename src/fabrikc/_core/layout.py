@@ -1,0 +1,268 @@
+"""Every flat form shared between Python and the kernels, each defined once here.
+
+- the robot blob: the 4x4 base frame (rows 0–3, columns 0–3) over the robot table,
+  one row per segment with the columns of :class:`Col`;
+- the solve parameters, indexed by :class:`Param`;
+- a solve's output: ``[info (Info) | configuration (n, 3) row-major | history]``;
+- fault codes of the input checks (:class:`Fault`), with their messages beside them;
+- a trace snapshot row: the joint chain ``[J (3m) | D (3(m+1)) | l (m) | L (m) | S (m+1)]``.
+
+Each has its pack and unpack: Python's (numpy) here, the kernels' (``write_*`` /
+``read_*``) compiled; the tests round-trip each of them.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+
+from ._jit import inlined_kernel, leaf_kernel
+
+__all__ = [
+    "Kind",
+    "Col",
+    "N_COLS",
+    "MethodCode",
+    "Param",
+    "N_PARAMS",
+    "Info",
+    "N_INFO",
+    "Fault",
+    "FAULT_MESSAGES",
+    "KernelInfo",
+    "SolveOptions",
+    "read_params",
+    "SWITCH_FRACTION",
+    "pack_blob",
+    "unpack_blob",
+    "pack_params",
+    "output_size",
+    "split_output",
+    "trace_width",
+    "split_snapshot",
+    "fault_message",
+    "write_info",
+    "read_blob",
+    "write_snapshot",
+]
+
+
+class Kind(IntEnum):
+    """Segment kinds in the robot table's ``KIND`` column."""
+
+    CONTINUUM = 0
+    RIGID = 1
+    PRISMATIC = 2
+
+
+class Col(IntEnum):
+    """Columns of the robot table: one row per segment (angles in radians)."""
+
+    KIND = 0
+    LENGTH_MIN = 1
+    LENGTH_MAX = 2
+    BEND_WORK = 3  # the bend limit the solver works with: min(limit, LINK_CAP)
+    BEND_LIMIT = 4  # the robot's own limit, as the solution check reads it
+
+
+N_COLS = len(Col)
+
+
+class MethodCode(IntEnum):
+    """The solve methods as the kernels know them (``Method`` names them in Python)."""
+
+    PAPER = 0
+    FABRIKC = 1
+    JACOBIAN = 2
+    DLS = 3
+
+
+class Param(IntEnum):
+    """Solve parameters: one float array, as the batch and trace entries take them."""
+
+    HAS_DIR = 0  # 1: the target has a direction
+    TOL = 1  # position tolerance, robot units
+    MAX_ITER = 2  # bound on all the work of a solve
+    METHOD = 3  # a MethodCode
+    SWITCH = 4  # fraction of the reach below which the Gauss–Newton finish is tried
+    DEFAULT_START = 5  # 1: the start is the straight one, to be fitted to the target
+
+
+N_PARAMS = len(Param)
+
+#: Fraction of the robot's reach below which the Gauss–Newton finish is tried early.
+SWITCH_FRACTION = 0.1
+
+
+class Info(IntEnum):
+    """What a solve reports, at the head of its output array."""
+
+    ITER = 0  # iterations: reaching, Gauss–Newton steps and escapes (or a Fault code < 0)
+    RESTARTS = 1
+    POLISH = 2  # Gauss–Newton steps among the iterations
+    NHIST = 3  # entries of the history written
+    POS_ERR = 4  # |p_tip - p*| by independent forward kinematics
+    DIR_ERR = 5  # angle between tip and target directions (0 without a direction)
+    LIMITS_OK = 6  # 1: every θ and length inside the robot's limits
+    TIP = 7  # 7..9 tip position
+    TIP_DIR = 10  # 10..12 tip direction
+
+
+N_INFO = len(Info) + 4  # TIP and TIP_DIR hold three values each
+
+
+class Fault(IntEnum):
+    """Input faults found by the compiled entry (reported in ``Info.ITER``)."""
+
+    NONE = 0
+    POSITION_NOT_FINITE = -1
+    DIRECTION_NOT_FINITE = -2
+    DIRECTION_ZERO = -3
+    START_NOT_FINITE = -4
+
+
+#: The message of each fault; ``{position}`` and ``{direction}`` are the target's values.
+FAULT_MESSAGES = {
+    Fault.POSITION_NOT_FINITE: "target position must be finite, got {position}",
+    Fault.DIRECTION_NOT_FINITE: "target direction must be finite, got {direction}",
+    Fault.DIRECTION_ZERO: "target direction must be non-zero, got {direction}",
+    Fault.START_NOT_FINITE: "values must be finite",
+}
+
+
+class KernelInfo(NamedTuple):
+    """What a solver kernel reports besides its configuration."""
+
+    iterations: int
+    restarts: int
+    polish_steps: int
+    n_hist: int
+
+
+class SolveOptions(NamedTuple):
+    """The kernels' view of the solve parameters (Param)."""
+
+    tol: float
+    max_iter: int
+    method: int  # a MethodCode
+    switch: float
+
+
+# ---------------------------------------------------------------------------
+# Python side
+# ---------------------------------------------------------------------------
+
+
+def pack_blob(base: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """The robot blob (n+4, N_COLS): the 4x4 base frame over the (n, N_COLS) table."""
+    blob = np.zeros((table.shape[0] + 4, N_COLS))
+    blob[:4, :4] = base
+    blob[4:] = table
+    return blob
+
+
+def unpack_blob(blob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(base (4, 4), table (n, N_COLS)) of a robot blob."""
+    return blob[:4, :4], blob[4:]
+
+
+def pack_params(has_dir: bool, tol: float, max_iter: int, method: int, default_start: bool) -> np.ndarray:
+    """The parameter array (N_PARAMS,) of the batch and trace entries."""
+    params = np.empty(N_PARAMS)
+    params[Param.HAS_DIR] = 1.0 if has_dir else 0.0
+    params[Param.TOL] = tol
+    params[Param.MAX_ITER] = max_iter
+    params[Param.METHOD] = method
+    params[Param.SWITCH] = SWITCH_FRACTION
+    params[Param.DEFAULT_START] = 1.0 if default_start else 0.0
+    return params
+
+
+def output_size(n: int, history: int = 0) -> int:
+    """Length of a solve's output array for n segments and ``history`` history entries."""
+    return N_INFO + 3 * n + history
+
+
+def split_output(out: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(info (N_INFO,), configuration (n, 3), history) views of a solve's output array."""
+    return out[:N_INFO], out[N_INFO : N_INFO + 3 * n].reshape(n, 3), out[N_INFO + 3 * n :]
+
+
+def trace_width(m: int) -> int:
+    """Floats per trace snapshot row for m continuum segments."""
+    return 9 * m + 4
+
+
+def split_snapshot(row: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(J (m, 3), D (m+1, 3), l (m,), L (m,), S (m+1,)) views of a trace snapshot row."""
+    d0 = 3 * m
+    l0 = d0 + 3 * (m + 1)
+    return row[:d0].reshape(m, 3), row[d0:l0].reshape(m + 1, 3), row[l0 : l0 + m], row[l0 + m : l0 + 2 * m], row[l0 + 2 * m : l0 + 3 * m + 1]
+
+
+def fault_message(code: int, position: list[float], direction: list[float]) -> str:
+    """The message of a fault code (``Fault``), with the target's values filled in."""
+    return FAULT_MESSAGES[Fault(code)].format(position=position, direction=direction)
+
+
+# ---------------------------------------------------------------------------
+# Kernel side
+# ---------------------------------------------------------------------------
+
+
+@inlined_kernel
+def read_blob(blob):
+    """(base (4, 4), table (n, N_COLS)) copies of a robot blob, as the solvers take them."""
+    n = blob.shape[0] - 4
+    base = np.empty((4, 4))
+    table = np.empty((n, N_COLS))
+    for r in range(4):
+        for c in range(4):
+            base[r, c] = blob[r, c]
+    for i in range(n):
+        for c in range(N_COLS):
+            table[i, c] = blob[4 + i, c]
+    return base, table
+
+
+@leaf_kernel
+def read_params(params):
+    """(has_dir, default_start, SolveOptions) of a parameter array (Param)."""
+    opts = SolveOptions(params[Param.TOL], int(params[Param.MAX_ITER]), int(params[Param.METHOD]), params[Param.SWITCH])
+    return params[Param.HAS_DIR] != 0.0, params[Param.DEFAULT_START] != 0.0, opts
+
+
+@leaf_kernel
+def write_info(info, kinfo):
+    """The solver's counts into the output's info (the check fills the rest)."""
+    info[Info.ITER] = kinfo.iterations
+    info[Info.RESTARTS] = kinfo.restarts
+    info[Info.POLISH] = kinfo.polish_steps
+    info[Info.NHIST] = kinfo.n_hist
+
+
+@leaf_kernel
+def write_snapshot(trace, row, chain):
+    """The joint chain into ``trace[row]`` (layout: :func:`split_snapshot`)."""
+    m = chain.l.shape[0]
+    o = 0
+    for k in range(m):
+        for c in range(3):
+            trace[row, o] = chain.J[k, c]
+            o += 1
+    for k in range(m + 1):
+        for c in range(3):
+            trace[row, o] = chain.D[k, c]
+            o += 1
+    for k in range(m):
+        trace[row, o] = chain.l[k]
+        o += 1
+    for k in range(m):
+        trace[row, o] = chain.L[k]
+        o += 1
+    for g in range(m + 1):
+        trace[row, o] = chain.S[g]
+        o += 1
+

@@ -1,0 +1,80 @@
+"""3-vectors as tuples of three floats inside the kernels (registers: no allocation).
+
+Each helper keeps the order of operations of the written-out x/y/z form, so a
+kernel written with them computes bit for bit what the unrolled lines did.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ._jit import leaf_kernel
+
+__all__ = ["row", "put", "add", "sub", "mul", "axpy", "dot", "cross", "norm", "unit_or", "angle"]
+
+
+@leaf_kernel
+def row(a, k):
+    """Row k of an (n, 3) array as a 3-vector."""
+    return (a[k, 0], a[k, 1], a[k, 2])
+
+
+@leaf_kernel
+def put(a, k, v):
+    """Write the 3-vector v into row k of an (n, 3) array."""
+    a[k, 0] = v[0]
+    a[k, 1] = v[1]
+    a[k, 2] = v[2]
+
+
+@leaf_kernel
+def add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@leaf_kernel
+def sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@leaf_kernel
+def mul(s, a):
+    """s·a for a scalar s."""
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@leaf_kernel
+def axpy(a, s, b):
+    """a + s·b."""
+    return (a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2])
+
+
+@leaf_kernel
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@leaf_kernel
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@leaf_kernel
+def norm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@leaf_kernel
+def unit_or(a, fallback):
+    """a / |a|, or ``fallback`` where |a| ≤ 1e-300 (no direction to speak of)."""
+    n = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+    if n > 1e-300:
+        return (a[0] / n, a[1] / n, a[2] / n)
+    return fallback
+
+
+@leaf_kernel
+def angle(a, b):
+    """Angle between unit vectors, eq. (7) as atan2(|a×b|, a·b) (accurate near 0 and π)."""
+    c = cross(a, b)
+    return math.atan2(norm(c), dot(a, b))
