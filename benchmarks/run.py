@@ -19,6 +19,7 @@ import statistics
 import subprocess
 import sys
 import time
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,7 @@ from _reference import verified  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 CRVIS = ROOT.parent / "shared" / "benchmarks" / "crvis"
-METHODS = ("fabrikc", "paper", "dls", "jacobian")
+METHODS = typing.get_args(fabrikc.Method)
 
 
 def machine() -> dict:
@@ -134,7 +135,7 @@ def scipy_solve(robot, positions, directions):
         lo.append(segs[i].length_min)
         hi.append(segs[i].length_max)
     scale = robot.reach
-    straight = robot.straight_array.copy()
+    straight = robot.straight().as_array()
 
     def to_cfg(x):
         cfg = straight.copy()
@@ -275,7 +276,7 @@ def bench_fig5(report):
     fk = fabrikc.forward(robot, target_cfg)
     p, z = fk.tip_position.copy(), fk.tip_direction.copy()
     starts = {
-        "straight": robot.straight_array.copy(),
+        "straight": robot.straight().as_array(),
         "bent": np.array([[math.radians(40), math.radians(180), 50], [math.radians(40), math.radians(-60), 40], [math.radians(40), math.radians(60), 30]]),
     }
     out = {"target": {"position": p.tolist(), "direction": z.tolist(), "configuration": target_cfg.tolist()}}

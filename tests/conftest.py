@@ -7,6 +7,7 @@ import pytest
 from hypothesis import settings
 
 import fabrikc
+import fabrikc._options
 
 # Seeded randomness: hypothesis draws the same examples on every run (and in CI).
 settings.register_profile("fabrikc", derandomize=True, database=None)
@@ -29,3 +30,14 @@ def case2() -> fabrikc.Robot:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261212)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_kernels():
+    """Compile (or load) every entry kernel once, up front: a test that reads stderr then
+    sees no one-time "compiling" notice, and no test's duration includes the compilation."""
+    robot = fabrikc.load_robot(EXAMPLES / "case1.toml")
+    for method in fabrikc._options.METHODS:
+        fabrikc.solve(robot, [0.0, 0.0, 100.0], [0.0, 0.0, 1.0], method=method, max_iter=5)
+    fabrikc.solve_batch(robot, np.array([[0.0, 0.0, 100.0]]), max_iter=5)
+    fabrikc.trace(robot, [0.0, 0.0, 100.0], max_iter=5).configurations()

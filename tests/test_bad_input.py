@@ -183,7 +183,7 @@ def test_bad_arrays_are_reported_by_the_kernel_check(case1):
     with pytest.raises(InputError, match=r"^target position must be 3 numbers, got 4$"):
         fabrikc.solve(case1, np.zeros(4))
     # an (n, 3) start array is checked for NaN / inf by the kernel, with the message of any configuration
-    start = case1.straight_array.copy()
+    start = case1.straight().as_array()
     start[1, 1] = np.nan
     for call in (fabrikc.solve, fabrikc.solve_batch, fabrikc.trace):
         with pytest.raises(InputError, match=r"^configuration\.delta: values must be finite$"):

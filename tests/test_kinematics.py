@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 import fabrikc
 from fabrikc import Configuration, Robot, Segment
-from fabrikc._kernels import bend_frame, bend_of_direction, link_factor, one_minus_cos_over, segment_transform, sinc
+from .kernels import bend_frame, bend_of_direction, link_factor, one_minus_cos_over, segment_transform, sinc
 
 
 def _one(length=40.0, bend=180.0) -> Robot:

@@ -192,7 +192,8 @@ def test_result_configuration_is_read_only(case1):
 
 def test_one_compiled_version_serves_every_call(case1, case2):
     # a start given by the user must not compile a second version of the kernel
-    from fabrikc._driver import solve_packed
+    from fabrikc._core.entry import SOLVE_PACKED
+    from fabrikc._core.layout import MethodCode
 
     cfg = np.array([[0.5, 0.3, 50], [0.8, -1.2, 40], [0.6, 2.0, 30]])
     p, z = _fk_tip(case1, cfg)
@@ -206,7 +207,8 @@ def test_one_compiled_version_serves_every_call(case1, case2):
     # nor does a warm start from a previous result (the control-loop pattern)
     first = fabrikc.solve(case1, p, z)
     fabrikc.solve(case1, p + 0.5, z, initial=first.configuration)
-    assert len(solve_packed.signatures) == 1
+    for code in (MethodCode.FABRIKC, MethodCode.DLS):
+        assert len(SOLVE_PACKED[code].signatures) == 1
 
 
 def test_every_form_of_a_start_gives_the_same_solve(case1):

@@ -5,32 +5,53 @@ Public API::
     robot = fabrikc.load_robot("examples/case1.toml")
     result = fabrikc.solve(robot, [30.0, 20.0, 90.0], [0.3, 0.2, 0.9])
     fabrikc.forward(robot, result.configuration).tip_position
+
+The value types and the file readers are imported with the package; the solvers (and
+numba with them) at their first use, so that ``import fabrikc`` stays quick.
 """
 
-from ._batch import BatchResult, solve_batch
-from ._errors import FabrikcError, InputError, RobotError, UnreachableTarget
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from ._errors import FabrikcError, InputError, RobotError
 from ._io import load_configuration, load_robot, robot_from_dict
 from ._model import DEFAULT_MAX_BEND_DEG, Configuration, Robot, Segment, SegmentType
-from ._sampling import random_configuration, random_targets
-from ._trace import ChainSnapshot, Trace, trace
-from ._solver import (
-    DEFAULT_MAX_ITER,
-    DEFAULT_TOL,
-    DIRECTION_TOL,
-    ForwardResult,
-    Method,
-    SolveResult,
-    forward,
-    solve,
-)
+
+if TYPE_CHECKING:
+    from ._batch import solve_batch
+    from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, DIRECTION_TOL, Method
+    from ._results import BatchResult, ForwardResult, SolveResult, UnreachableTarget
+    from ._sampling import random_configuration, random_targets
+    from ._solver import forward, solve
+    from ._trace import ChainSnapshot, Trace, trace
 
 __version__ = "0.1.0"
 
+# name -> the module that defines it, imported at the first access (PEP 562).
+_LAZY = {
+    "solve": "._solver",
+    "forward": "._solver",
+    "solve_batch": "._batch",
+    "trace": "._trace",
+    "Trace": "._trace",
+    "ChainSnapshot": "._trace",
+    "random_configuration": "._sampling",
+    "random_targets": "._sampling",
+    "SolveResult": "._results",
+    "BatchResult": "._results",
+    "ForwardResult": "._results",
+    "UnreachableTarget": "._results",
+    "Method": "._options",
+    "DEFAULT_TOL": "._options",
+    "DEFAULT_MAX_ITER": "._options",
+    "DIRECTION_TOL": "._options",
+}
+
 __all__ = [
-    "ChainSnapshot",
-    "Trace",
-    "trace",
     "BatchResult",
+    "ChainSnapshot",
     "Configuration",
     "DEFAULT_MAX_BEND_DEG",
     "DEFAULT_MAX_ITER",
@@ -45,14 +66,29 @@ __all__ = [
     "Segment",
     "SegmentType",
     "SolveResult",
+    "Trace",
     "UnreachableTarget",
     "forward",
     "load_configuration",
     "load_robot",
-    "robot_from_dict",
     "random_configuration",
     "random_targets",
+    "robot_from_dict",
     "solve",
     "solve_batch",
+    "trace",
     "__version__",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'fabrikc' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value  # the next access finds it without coming here
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

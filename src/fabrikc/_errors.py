@@ -2,17 +2,13 @@
 
 Every error the library raises on bad input derives from :class:`FabrikcError`,
 so callers can catch one type. Messages are single lines that name the file,
-field or row at fault; the CLI prints them as they are.
+field or row at fault; the CLI prints them as they are. (``UnreachableTarget``,
+which carries a result, lives beside the results in ``_results``.)
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ._solver import SolveResult
-
-__all__ = ["FabrikcError", "RobotError", "InputError", "UnreachableTarget"]
+__all__ = ["FabrikcError", "RobotError", "InputError"]
 
 
 class FabrikcError(Exception):
@@ -49,22 +45,3 @@ class InputError(FabrikcError, ValueError):
         self.reason = message
         where = ": ".join(part for part in (source, location) if part)
         super().__init__(f"{where}: {message}" if where else message)
-
-
-class UnreachableTarget(FabrikcError):
-    """Raised by ``solve(..., strict=True)`` when no configuration met the target.
-
-    Attributes:
-        best: The :class:`~fabrikc.SolveResult` of the closest configuration found.
-        error: Its true (forward-kinematics) tip position error, robot units.
-    """
-
-    def __init__(self, best: "SolveResult", error: float):
-        self.best = best
-        self.error = error
-        super().__init__(
-            f"target not reached: closest configuration is {error:.6g} robot units away"
-        )
-
-    def __reduce__(self) -> tuple[Any, ...]:  # keep picklable with the extra arguments
-        return (type(self), (self.best, self.error))

@@ -1,9 +1,9 @@
 """Robot model: segments, robots and configurations (frozen, validated value types).
 
-Conventions (see ``docs/conventions.md``): lengths in robot units (the robot's
-``units``, informational), angles in radians unless a name ends in ``_deg``.
-A robot is a serial chain from its base frame; each segment's base frame is the
-previous segment's end frame.
+Pure data: importing this module does not import numba. Conventions (see
+``docs/conventions.md``): lengths in robot units (the robot's ``units``, informational),
+angles in radians unless a name ends in ``_deg``. A robot is a serial chain from its
+base frame; each segment's base frame is the previous segment's end frame.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import InputError, RobotError
-from ._kernels import KIND_CONTINUUM, KIND_PRISMATIC, KIND_RIGID, LINK_CAP
 
 __all__ = [
     "SegmentType",
@@ -33,8 +32,8 @@ __all__ = [
 #: bound as θ → 180°.
 DEFAULT_MAX_BEND_DEG = 160.0
 
-# The default solver never bends a segment beyond LINK_CAP (179°); a 180° limit means "no limit".
-
+# The default solver never bends a segment beyond 179° (the virtual link's cap); a 180° limit
+# means "no limit".
 
 
 class SegmentType(str, Enum):
@@ -43,13 +42,6 @@ class SegmentType(str, Enum):
     CONTINUUM = "continuum"
     RIGID = "rigid"
     PRISMATIC = "prismatic"
-
-
-_KIND_CODE = {
-    SegmentType.CONTINUUM: KIND_CONTINUUM,
-    SegmentType.RIGID: KIND_RIGID,
-    SegmentType.PRISMATIC: KIND_PRISMATIC,
-}
 
 
 def _is_number(value: Any) -> bool:
@@ -171,10 +163,8 @@ class Robot:
     units: str = "mm"
     base_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     base_rotation: tuple[tuple[float, ...], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-    table: np.ndarray = field(init=False, repr=False, compare=False)
-    base: np.ndarray = field(init=False, repr=False, compare=False)
-    straight_array: np.ndarray = field(init=False, repr=False, compare=False)
-    kernel_blob: np.ndarray = field(init=False, repr=False, compare=False)
+    # Derived data kept with the robot (its compiled tables, its straight start): private.
+    _derived: dict[str, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         segments = tuple(self.segments)
@@ -190,29 +180,6 @@ class Robot:
         rot = _as_rotation(self.base_rotation)
         object.__setattr__(self, "base_position", tuple(float(v) for v in pos))
         object.__setattr__(self, "base_rotation", tuple(tuple(float(v) for v in row) for row in rot))
-        # Compiled form for the kernels: one row per segment
-        # [kind code, length_min, length_max, working bend limit, bend limit] (radians).
-        table = np.array(
-            [
-                (_KIND_CODE[s.type], s.length_min, s.length_max, min(s.max_bend, LINK_CAP), s.max_bend)
-                for s in segments
-            ],
-            dtype=float,
-        )
-        base = np.eye(4)
-        base[:3, :3] = rot
-        base[:3, 3] = pos
-        straight = np.zeros((len(segments), 3))
-        straight[:, 2] = 0.5 * (table[:, 1] + table[:, 2])
-        blob = np.zeros((len(segments) + 4, 5))  # base over table: one argument for the kernel
-        blob[:4, :4] = base
-        blob[4:] = table
-        for arr in (table, base, straight, blob):
-            arr.setflags(write=False)
-        object.__setattr__(self, "kernel_blob", blob)
-        object.__setattr__(self, "table", table)
-        object.__setattr__(self, "base", base)
-        object.__setattr__(self, "straight_array", straight)
 
     @property
     def n_segments(self) -> int:
@@ -225,8 +192,13 @@ class Robot:
 
     def straight(self) -> "Configuration":
         """The straight configuration: θ = δ = 0, each length at the middle of its range."""
-        arr = self.straight_array
-        return Configuration(self, arr[:, 0], arr[:, 1], arr[:, 2])
+        rows = self._derived.get("straight")
+        if rows is None:
+            rows = np.zeros((self.n_segments, 3))
+            rows[:, 2] = [0.5 * (s.length_min + s.length_max) for s in self.segments]
+            rows.setflags(write=False)
+            self._derived["straight"] = rows
+        return Configuration._trusted(self, rows)
 
 
 @dataclass(frozen=True, eq=False)
@@ -362,7 +334,10 @@ class Configuration:
 
     def within_limits(self, *, atol: float = 1e-9) -> bool:
         """True when every θ is in [0, max_bend] and every length inside its range."""
-        table = self.robot.table
-        ok_theta = np.all((self.theta >= -atol) & (self.theta <= table[:, 4] + atol))
-        ok_len = np.all((self.length >= table[:, 1] - atol) & (self.length <= table[:, 2] + atol))
+        segs = self.robot.segments
+        bend = np.array([s.max_bend for s in segs])
+        lo = np.array([s.length_min for s in segs])
+        hi = np.array([s.length_max for s in segs])
+        ok_theta = np.all((self.theta >= -atol) & (self.theta <= bend + atol))
+        ok_len = np.all((self.length >= lo - atol) & (self.length <= hi + atol))
         return bool(ok_theta and ok_len)

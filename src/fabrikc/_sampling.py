@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._kernels import forward_frames
 from ._model import Configuration, Robot, SegmentType
+from ._solver import forward
 
 __all__ = ["random_configuration", "random_targets"]
 
@@ -29,8 +29,7 @@ def random_targets(robot: Robot, count: int, rng: np.random.Generator) -> tuple[
     positions = np.empty((count, 3))
     directions = np.empty((count, 3))
     for j in range(count):
-        cfg = random_configuration(robot, rng)
-        frames = forward_frames(robot.table, robot.base, cfg.as_array())
-        positions[j] = frames[-1, :3, 3]
-        directions[j] = frames[-1, :3, 2]
+        fk = forward(robot, random_configuration(robot, rng))
+        positions[j] = fk.tip_position
+        directions[j] = fk.tip_direction
     return positions, directions

@@ -1,197 +1,25 @@
-"""Python API of the solver: :func:`solve`, :func:`forward` and their results."""
+"""The per-call API: :func:`solve` and :func:`forward`, and how their inputs reach the kernels."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any, Literal, get_args
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from ._errors import InputError, UnreachableTarget
-from ._baselines import METHOD_DLS, METHOD_JACOBIAN
-from ._driver import I_DIR_ERR, I_ITER, I_LIMITS_OK, I_NHIST, I_POS_ERR, I_RESTARTS, I_TIP, N_INFO, pack_params, solve_packed
-from ._kernels import METHOD_FABRIKC, METHOD_PAPER, forward_frames
+from ._compiled import arrays_of
+from ._core._jit import compile_notice
+from ._core.entry import SOLVE_PACKED
+from ._core.geometry import forward_frames
+from ._core.layout import Fault, fault_message
+from ._errors import InputError
 from ._model import Configuration, Robot
+from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, Method, check_options
+from ._results import ForwardResult, SolveResult, UnreachableTarget
 
-__all__ = [
-    "Method",
-    "SolveResult",
-    "ForwardResult",
-    "forward",
-    "solve",
-    "DEFAULT_TOL",
-    "DEFAULT_MAX_ITER",
-    "DIRECTION_TOL",
-]
-
-#: ``"fabrikc"``: limits inside the phases, stall escape, Gauss–Newton finish (default).
-#: ``"paper"``: the plain algorithm of Section III, limits checked only afterwards.
-#: ``"jacobian"``: the paper's generalized-inverse Jacobian baseline (compiled).
-#: ``"dls"``: damped least squares / Levenberg–Marquardt baseline (compiled).
-Method = Literal["fabrikc", "paper", "jacobian", "dls"]
-_METHOD_CODE = {"fabrikc": METHOD_FABRIKC, "paper": METHOD_PAPER, "jacobian": METHOD_JACOBIAN, "dls": METHOD_DLS}
-
-DEFAULT_TOL = 1e-3
-#: Iteration bound: reaching iterations, Gauss–Newton steps and escape iterations, over all restarts.
-DEFAULT_MAX_ITER = 1000
-#: A solution's tip direction must be within this angle (radians) of the target's.
-DIRECTION_TOL = 1e-6
-
-
-@dataclass(frozen=True, slots=True)
-class ForwardResult:
-    """Forward kinematics of a configuration.
-
-    Attributes:
-        frames: Homogeneous frames in world coordinates, shape (n+1, 4, 4): index 0
-            is the base, index i the end of segment i-1 (i = 1..n).
-    """
-
-    frames: np.ndarray
-
-    @property
-    def tip(self) -> np.ndarray:
-        """The tip frame, shape (4, 4)."""
-        return self.frames[-1]
-
-    @property
-    def tip_position(self) -> np.ndarray:
-        """Tip position p_ne, shape (3,), robot units."""
-        return self.frames[-1, :3, 3]
-
-    @property
-    def tip_direction(self) -> np.ndarray:
-        """Tip pointing direction ẑ_ne (unit), shape (3,)."""
-        return self.frames[-1, :3, 2]
-
-
-def solution_object(
-    converged: bool,
-    iterations: int,
-    position_error: float,
-    direction_error: float,
-    within_limits: bool,
-    restarts: int,
-    method: str,
-    configuration: Configuration,
-    tip_position: np.ndarray,
-    tip_direction: np.ndarray,
-) -> dict[str, Any]:
-    """The CLI's JSON solution object (one place for its fields, single and batch)."""
-    return {
-        "converged": bool(converged),
-        "iterations": int(iterations),
-        "position_error": float(position_error),
-        "direction_error": float(direction_error),
-        "within_limits": bool(within_limits),
-        "restarts": int(restarts),
-        "method": method,
-        "configuration": configuration.to_list(),
-        "tip": {"position": tip_position.tolist(), "direction": tip_direction.tolist()},
-    }
-
-
-class SolveResult:
-    """The outcome of :func:`solve`, verified by independent forward kinematics.
-
-    Read-only (a slotted class rather than a frozen dataclass: it is built on every
-    call of the hot path, so its attributes are views computed on access).
-
-    Attributes:
-        converged: True only if the forward kinematics of ``configuration`` puts the
-            tip within ``tol`` of the target position, within :data:`DIRECTION_TOL`
-            of the target direction (when one was given), and every θ and length
-            is inside the robot's limits.
-        iterations: Reaching iterations, Gauss–Newton steps and escape iterations used
-            (at most ``max_iter``).
-        position_error: |p_tip - p*| of ``configuration``, robot units.
-        direction_error: Angle between tip and target directions, radians
-            (0.0 when the target has no direction).
-        configuration: The returned configuration (the best one seen).
-        tip_position, tip_direction: Tip pose of ``configuration``, shape (3,).
-        within_limits: Whether every θ and length is inside its limits.
-        restarts: Seeded restarts used (method ``"fabrikc"``).
-        method: The method that produced it.
-        history: Position error before the first and after every reaching
-            iteration, when requested (``history=True``), else ``None``.
-    """
-
-    __slots__ = ("_robot", "_out", "_tol", "_method", "_has_history")
-
-    def __init__(self, robot: Robot, out: np.ndarray, tol: float, method: str, has_history: bool) -> None:
-        # out = [info (N_INFO) | configuration (n, 3) row-major | history], as the kernel wrote it
-        out.setflags(write=False)
-        self._robot = robot
-        self._out = out
-        self._tol = tol
-        self._method = method
-        self._has_history = has_history
-
-    @property
-    def converged(self) -> bool:
-        out = self._out
-        return bool(out[I_POS_ERR] <= self._tol and out[I_DIR_ERR] <= DIRECTION_TOL and out[I_LIMITS_OK] != 0.0)
-
-    @property
-    def iterations(self) -> int:
-        return int(self._out[I_ITER])
-
-    @property
-    def position_error(self) -> float:
-        return float(self._out[I_POS_ERR])
-
-    @property
-    def direction_error(self) -> float:
-        return float(self._out[I_DIR_ERR])
-
-    @property
-    def within_limits(self) -> bool:
-        return bool(self._out[I_LIMITS_OK] != 0.0)
-
-    @property
-    def restarts(self) -> int:
-        return int(self._out[I_RESTARTS])
-
-    @property
-    def configuration(self) -> Configuration:
-        n = self._robot.n_segments
-        return Configuration._trusted(self._robot, self._out[N_INFO : N_INFO + 3 * n].reshape(n, 3))
-
-    @property
-    def tip_position(self) -> np.ndarray:
-        return self._out[I_TIP : I_TIP + 3]
-
-    @property
-    def tip_direction(self) -> np.ndarray:
-        return self._out[I_TIP + 3 : I_TIP + 6]
-
-    @property
-    def method(self) -> str:
-        return self._method
-
-    @property
-    def history(self) -> np.ndarray | None:
-        if not self._has_history:
-            return None
-        start = N_INFO + 3 * self._robot.n_segments
-        return self._out[start : start + int(self._out[I_NHIST])]
-
-    def __repr__(self) -> str:
-        return (
-            f"SolveResult(converged={self.converged}, iterations={self.iterations}, "
-            f"position_error={self.position_error:.3g}, direction_error={self.direction_error:.3g}, "
-            f"restarts={self.restarts}, method={self._method!r})"
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON solution object of the CLI."""
-        return solution_object(
-            self.converged, self.iterations, self.position_error, self.direction_error, self.within_limits,
-            self.restarts, self._method, self.configuration, self.tip_position, self.tip_direction,
-        )
+__all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "raise_input_fault"]
 
 
 def _read3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
@@ -211,11 +39,11 @@ def _read3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
     return x, y, z
 
 
-def _target_floats(position: npt.ArrayLike, direction: npt.ArrayLike | None) -> tuple[float, ...]:
+def target_floats(position: npt.ArrayLike, direction: npt.ArrayLike | None) -> tuple[float, ...]:
     """The target as six Python floats (direction zeros when ``None``).
 
     Shapes are checked here; finiteness and the direction's norm in the kernel
-    (cheaper), which reports them for :func:`_raise_input_fault`. Always floats,
+    (cheaper), which reports them for :func:`raise_input_fault`. Always floats,
     so that every call meets the same compiled version of the kernel.
     """
     if type(position) is np.ndarray and position.shape == (3,) and position.dtype.kind == "f":
@@ -231,39 +59,15 @@ def _target_floats(position: npt.ArrayLike, direction: npt.ArrayLike | None) -> 
     return x, y, z, zx, zy, zz
 
 
-def _pack_inputs(
-    position: npt.ArrayLike, direction: npt.ArrayLike | None, tol: float, max_iter: int, code: int, default_start: bool
-) -> np.ndarray:
-    """The input array of ``trace_one``: [position, direction, has_dir, tol, max_iter, method, switch, default_start]."""
-    target = np.array(_target_floats(position, direction))
-    return np.concatenate((target, pack_params(direction is not None, tol, max_iter, code, default_start)))
+def raise_input_fault(code: int, target: Sequence[float]) -> None:
+    """Raise the InputError a kernel's fault code stands for (target: the six floats)."""
+    if code == Fault.START_NOT_FINITE:
+        raise InputError(fault_message(code, [], []), location="initial")
+    raise InputError(fault_message(code, list(target[0:3]), list(target[3:6])))
 
 
-def _raise_input_fault(code: int, target: Sequence[float]) -> None:
-    """Turn the kernel's input-check code into the InputError it stands for (target: the six floats)."""
-    if code == -1:
-        raise InputError(f"target position must be finite, got {list(target[0:3])}")
-    if code == -2:
-        raise InputError(f"target direction must be finite, got {list(target[3:6])}")
-    if code == -4:
-        raise InputError("values must be finite", location="initial")
-    raise InputError(f"target direction must be non-zero, got {list(target[3:6])}")
-
-
-def _check_options(tol: Any, max_iter: Any, method: Any) -> int:
-    code = _METHOD_CODE.get(method)
-    if type(tol) is float and type(max_iter) is int and 0.0 < tol < math.inf and max_iter >= 0 and code is not None:
-        return code  # the common case, checked cheaply
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise InputError(f"tol must be a positive number, got {tol!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 0:
-        raise InputError(f"max_iter must be a non-negative integer, got {max_iter!r}")
-    if code is None:
-        raise InputError(f"unknown method {method!r} (one of {', '.join(get_args(Method))})")
-    return code
-
-
-def _as_configuration(robot: Robot, configuration: Any) -> Configuration:
+def as_configuration(robot: Robot, configuration: Any) -> Configuration:
+    """A Configuration of ``robot`` from any of its accepted forms (checked)."""
     if isinstance(configuration, Configuration):
         if configuration.robot is not robot and configuration.robot != robot:
             raise InputError("configuration belongs to another robot", location="configuration")
@@ -273,16 +77,16 @@ def _as_configuration(robot: Robot, configuration: Any) -> Configuration:
     return Configuration.from_array(robot, configuration)
 
 
-def _initial_array(robot: Robot, initial: Any, *, check_finite: bool = True) -> np.ndarray:
+def initial_array(robot: Robot, initial: Any, *, check_finite: bool = True) -> np.ndarray:
     """The start configuration as the kernels take it: (n, 3) float64, C order, read-only.
 
     Always the same array type, so a user's start does not compile a second
     version of the kernels (read-only and writable arrays are different types).
     ``check_finite=False``: an (n, 3) float array is not checked for NaN and inf here
-    (``solve_packed`` does it, and ``solve`` then raises the same error).
+    (the per-call entry does it, and ``solve`` then raises the same error).
     """
     if initial is None:
-        return robot.straight_array
+        return arrays_of(robot).straight
     if type(initial) is Configuration and initial.robot is robot:
         return initial._rows  # fast path (a control loop's previous result): already checked, read-only
     if type(initial) is np.ndarray and initial.dtype == np.float64 and initial.shape == (robot.n_segments, 3):
@@ -290,7 +94,7 @@ def _initial_array(robot: Robot, initial: Any, *, check_finite: bool = True) -> 
         if not check_finite or np.isfinite(arr).all():
             arr.setflags(write=False)
             return arr
-    arr = _as_configuration(robot, initial).as_array()  # validates, with its error messages
+    arr = as_configuration(robot, initial).as_array()  # validates, with its error messages
     arr.setflags(write=False)
     return arr
 
@@ -303,8 +107,9 @@ def forward(robot: Robot, configuration: Configuration | Sequence[dict[str, Any]
         configuration: A :class:`Configuration`, the JSON ``configuration`` list,
             or an (n, 3) array of rows ``[theta, delta, length]``.
     """
-    cfg = _as_configuration(robot, configuration)
-    frames = forward_frames(robot.table, robot.base, cfg.as_array())
+    cfg = as_configuration(robot, configuration)
+    arrays = arrays_of(robot)
+    frames = forward_frames(arrays.table, arrays.base, cfg._rows)
     frames.setflags(write=False)
     return ForwardResult(frames)
 
@@ -331,10 +136,9 @@ def solve(
         initial: Start configuration (the robot's current pose). Default: straight,
             its variable lengths (feeds, extensible segments) at one common fraction
             of their ranges such that the straight robot is as long as the target is
-            far from the base (``default_start`` in ``_driver``). A start with a segment
-            bent by 0.1 rad or more and its tip within a tenth of the robot's reach of
-            the target (in a control loop, the last solution) goes to the Gauss–Newton
-            finish at once.
+            far from the base. A start with a segment bent by 0.1 rad or more and its
+            tip within a tenth of the robot's reach of the target (in a control loop,
+            the last solution) goes to the Gauss–Newton finish at once.
         tol: Position tolerance ε, robot units (> 0).
         max_iter: Bound on all the work (k_max): reaching iterations, Gauss–Newton
             steps and the least-squares escape's iterations, over all restarts;
@@ -345,18 +149,23 @@ def solve(
         strict: Raise :class:`UnreachableTarget` instead of returning a
             non-converged result.
     """
-    code = _check_options(tol, max_iter, method)
-    x, y, z, zx, zy, zz = target = _target_floats(position, direction)
-    init = _initial_array(robot, initial, check_finite=False)
-    out = np.empty(N_INFO + 3 * robot.n_segments + (max_iter + 1 if history else 0))
-    fault = solve_packed(
-        robot.kernel_blob, init, out, x, y, z, zx, zy, zz,
-        0 if direction is None else 1, float(tol), int(max_iter), code, 1 if initial is None else 0,
-    )
+    tol, max_iter, method, code = check_options(tol, max_iter, method)
+    x, y, z, zx, zy, zz = target = target_floats(position, direction)
+    arrays = arrays_of(robot)
+    init = arrays.straight if initial is None else initial_array(robot, initial, check_finite=False)
+    out = np.empty(arrays.out_size + (max_iter + 1 if history else 0))
+    has_dir = 0 if direction is None else 1
+    default = 1 if initial is None else 0
+    kernel = SOLVE_PACKED[code]
+    if kernel.overloads:
+        fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, code, default)
+    else:  # the first call in this process: numba loads the cached machine code, or compiles it
+        with compile_notice("solver"):
+            fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, code, default)
     if fault:
-        if fault == -4:
-            _as_configuration(robot, initial)  # raises, as for any configuration that is not finite
-        _raise_input_fault(fault, target)
+        if fault == Fault.START_NOT_FINITE:
+            as_configuration(robot, initial)  # raises, as for any configuration that is not finite
+        raise_input_fault(fault, target)
     result = SolveResult(robot, out, tol, method, history)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)

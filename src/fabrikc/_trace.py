@@ -8,10 +8,15 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from ._driver import I_ITER, I_NHIST, trace_one
-from ._kernels import angles_from_chain, cfg_from_params, chain_layout
+from ._compiled import arrays_of
+from ._core._jit import compile_notice
+from ._core.entry import snapshot_configurations, trace_one
+from ._core.layout import Info, pack_params, pack_snapshot, split_snapshot, trace_width
+from ._errors import InputError
 from ._model import Configuration, Robot
-from ._solver import DEFAULT_TOL, Method, SolveResult, _check_options, _initial_array, _pack_inputs, _raise_input_fault
+from ._options import DEFAULT_TOL, Method, check_options
+from ._results import SolveResult
+from ._solver import initial_array, raise_input_fault, target_floats
 
 __all__ = ["ChainSnapshot", "Trace", "trace"]
 
@@ -92,20 +97,12 @@ class Trace:
 
     def configurations(self) -> list[Configuration]:
         """The configuration at the start and after every backward phase (θ, δ by eqs. 6, 7, 13)."""
-        robot = self.robot
-        m, cidx, gap_of, gmin, gmax = chain_layout(robot.table)
-        init = robot.straight_array
-        out = []
-        for snap in self.snapshots:
-            if snap.phase == "forward":
-                continue
-            th = np.zeros(m)
-            de = np.zeros(m)
-            angles_from_chain(robot.base, np.ascontiguousarray(snap.directions), th, de, np.empty((3, 3)))
-            cfg = np.empty_like(init)
-            cfg_from_params(robot.table, cidx, gap_of, gmin, gmax, th, de, snap.lengths.copy(), snap.gaps.copy(), cfg)
-            out.append(Configuration._trusted(robot, cfg))
-        return out
+        kept = [pack_snapshot(s.joints, s.directions, s.links, s.lengths, s.gaps) for s in self.snapshots if s.phase != "forward"]
+        rows = np.array(kept).reshape(len(kept), trace_width(arrays_of(self.robot).m))
+        out = np.empty((rows.shape[0], self.robot.n_segments, 3))
+        if rows.shape[0]:
+            snapshot_configurations(arrays_of(self.robot).blob, rows, out)
+        return [Configuration._trusted(self.robot, cfg) for cfg in out]
 
 
 def trace(
@@ -124,38 +121,25 @@ def trace(
     ``"paper"``); a Gauss–Newton finish or a restart shows as the jump from the
     last snapshot to ``result.configuration``.
     """
-    code = _check_options(tol, max_iter, method)
+    tol, max_iter, method, code = check_options(tol, max_iter, method)
     if method not in ("fabrikc", "paper"):
-        from ._errors import InputError
-
         raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
-    inputs = _pack_inputs(position, direction, tol, max_iter, code, initial is None)
-    init = _initial_array(robot, initial)
-    m = int(np.sum(robot.table[:, 0] == 0))
-    width = 9 * m + 4
-    rows = np.zeros((2 * max_iter + 1, width))
+    values = np.array(target_floats(position, direction))
+    params = pack_params(direction is not None, tol, max_iter, code, initial is None)
+    init = initial_array(robot, initial)
+    arrays = arrays_of(robot)
+    rows = np.zeros((2 * max_iter + 1, trace_width(arrays.m)))
     hist = np.empty(max_iter + 1)
-    cfg, info = trace_one(robot.table, robot.base, inputs, init, hist, rows)
-    if info[I_ITER] < 0:
-        _raise_input_fault(int(info[I_ITER]), inputs[:6].tolist())
-
-    n_hist = int(info[I_NHIST])
+    with compile_notice("trace solver"):
+        cfg, info = trace_one(arrays.blob, values, init, params, hist, rows)
+    if info[Info.ITER] < 0:
+        raise_input_fault(int(info[Info.ITER]), values.tolist())
+    n_hist = int(info[Info.NHIST])
     result = SolveResult(robot, np.concatenate((info, cfg.reshape(-1), hist[:n_hist])), tol, method, True)
-    n_rows = 1 + 2 * (n_hist - 1)
     snapshots = []
-    for r in range(n_rows):
-        row = rows[r]
-        o = 0
-        joints = row[o : o + 3 * m].reshape(m, 3)
-        o += 3 * m
-        directions = row[o : o + 3 * (m + 1)].reshape(m + 1, 3)
-        o += 3 * (m + 1)
-        links = row[o : o + m]
-        o += m
-        lengths = row[o : o + m]
-        o += m
-        gaps = row[o : o + m + 1]
+    for r in range(1 + 2 * (n_hist - 1)):
+        joints, directions, links, lengths, gaps = split_snapshot(rows[r], arrays.m)
         phase: Phase = "start" if r == 0 else ("forward" if r % 2 == 1 else "backward")
         snapshots.append(ChainSnapshot(phase, (r + 1) // 2, joints, directions, links, lengths, gaps))
-    target_dir = inputs[3:6] / np.linalg.norm(inputs[3:6]) if direction is not None else None
-    return Trace(robot, result, tuple(snapshots), inputs[0:3].copy(), target_dir)
+    target_dir = values[3:6] / np.linalg.norm(values[3:6]) if direction is not None else None
+    return Trace(robot, result, tuple(snapshots), values[0:3].copy(), target_dir)

@@ -14,11 +14,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn, TextIO
 
+from ._batch import solve_batch
 from ._errors import FabrikcError
 from ._io import count_targets, iter_target_chunks, load_configuration, load_robot
 from ._model import Robot
-from ._batch import solve_batch
-from ._solver import DEFAULT_MAX_ITER, DEFAULT_TOL, forward, solve
+from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, METHODS
+from ._solver import forward, solve
 
 __all__ = ["build_parser", "main"]
 
@@ -85,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p_solve = sub.add_parser("solve", help="solve one target or a CSV of targets; prints JSON")
     _add_target_options(p_solve, "CSV with header x,y,z,dx,dy,dz or x,y,z; prints JSON Lines",
-                        DEFAULT_MAX_ITER, ("fabrikc", "paper", "jacobian", "dls"))
+                        DEFAULT_MAX_ITER, METHODS)
     p_solve.add_argument("--history", action="store_true", help="include the per-iteration error history")
 
     p_plot = sub.add_parser("plot", help="solve and draw: .png/.svg (shape + convergence), .gif (the phases), .html (3D view)")

@@ -20,9 +20,9 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import InputError
-from ._kernels import LINK_CAP, forward_frames, link_factor, segment_transform
 from ._model import Configuration, Robot, SegmentType
-from ._solver import SolveResult, _as_configuration
+from ._results import SolveResult
+from ._solver import as_configuration, forward
 from ._trace import Trace
 
 __all__ = [
@@ -57,24 +57,42 @@ def _mpl():
     return Figure, FigureCanvasAgg
 
 
+#: The solver never bends a segment beyond 179°; the virtual links are drawn at that bend.
+_LINK_CAP = np.radians(179.0)
+
+
+def _arc_local(theta: float, delta: float, length: float, s: np.ndarray) -> np.ndarray:
+    """Points of a continuum segment's arc at the fractions s (k,) of its length, in its base
+    frame: eq. (1) for the partial arc (sθ, δ, sL), with the series near θ = 0. Shape (k, 3)."""
+    t = s * theta
+    small = np.abs(t) < 1e-4
+    safe = np.where(small, 1.0, t)
+    side = length * s * np.where(small, t / 2.0 - t**3 / 24.0, (1.0 - np.cos(t)) / safe)
+    up = length * s * np.where(small, 1.0 - t * t / 6.0, np.sin(t) / safe)
+    return np.stack([np.cos(delta) * side, -np.sin(delta) * side, up], axis=1)
+
+
+def _link(theta: float, length: float) -> float:
+    """The virtual link length L·tan(θ/2)/θ (eq. 3), L/2 at θ = 0, taken at 179° beyond it."""
+    h = 0.5 * min(theta, _LINK_CAP)
+    return float(length * (0.5 * (1.0 + h * h / 3.0) if h < 1e-4 else 0.5 * np.tan(h) / h))
+
+
 def backbone(robot: Robot, configuration: Any, samples: int = 24) -> list[tuple[SegmentType, np.ndarray]]:
     """Backbone points per segment, each (k, 3) in world coordinates, by forward kinematics.
 
     A continuum segment is sampled at ``samples`` points along its arc (the
-    frames of the partial arcs (sθ, δ, sL), s ∈ [0, 1]); straight segments by
-    their two ends. The last point of the last segment is the tip.
+    partial arcs (sθ, δ, sL), s ∈ [0, 1], of eq. 1); straight segments by their two
+    ends. The last point of the last segment is the tip.
     """
-    cfg = _as_configuration(robot, configuration).as_array()
-    frames = forward_frames(robot.table, robot.base, cfg)
-    local = np.empty((4, 4))
+    cfg = as_configuration(robot, configuration).as_array()
+    frames = forward(robot, cfg).frames
     out = []
     for i, seg in enumerate(robot.segments):
         base = frames[i]
         if seg.type is SegmentType.CONTINUUM:
-            pts = np.empty((samples, 3))
-            for j, s in enumerate(np.linspace(0.0, 1.0, samples)):
-                segment_transform(s * cfg[i, 0], cfg[i, 1], s * cfg[i, 2], local)
-                pts[j] = base[:3, :3] @ local[:3, 3] + base[:3, 3]
+            local = _arc_local(cfg[i, 0], cfg[i, 1], cfg[i, 2], np.linspace(0.0, 1.0, samples))
+            pts = local @ base[:3, :3].T + base[:3, 3]
             pts[-1] = frames[i + 1][:3, 3]  # exactly the segment end
         else:
             pts = np.vstack([base[:3, 3], frames[i + 1][:3, 3]])
@@ -87,7 +105,7 @@ def _virtual(robot: Robot, cfg: np.ndarray, frames: np.ndarray) -> list[np.ndarr
     out = []
     for i, seg in enumerate(robot.segments):
         if seg.type is SegmentType.CONTINUUM:
-            l = cfg[i, 2] * link_factor(min(cfg[i, 0], LINK_CAP))
+            l = _link(cfg[i, 0], cfg[i, 2])
             b, e = frames[i][:3, 3], frames[i + 1][:3, 3]
             out.append(np.vstack([b, b + l * frames[i][:3, 2], e]))
     return out
@@ -110,9 +128,9 @@ def draw_robot(
     :data:`SEGMENT_STYLE`; ``frames`` draws the x (red), y (green), z (blue)
     axes of every segment end; ``virtual`` the virtual joints and links (Fig. 5a/b).
     """
-    cfg = _as_configuration(robot, configuration).as_array()
+    cfg = as_configuration(robot, configuration).as_array()
     pts = backbone(robot, cfg)
-    fr = forward_frames(robot.table, robot.base, cfg)
+    fr = forward(robot, cfg).frames
     scale = frame_scale if frame_scale is not None else 0.08 * max(robot.reach, 1e-9)
     for j, (kind, p) in enumerate(pts):
         ax.plot(p[:, 0], p[:, 1], p[:, 2], alpha=alpha, label=label if j == 0 else None, **SEGMENT_STYLE[kind])

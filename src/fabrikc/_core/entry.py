@@ -17,13 +17,15 @@ from numba import prange
 from ._jit import entry_kernel, inlined_kernel, kernel, parallel_kernel
 from .baselines import baseline_space, solve_baseline
 from .geometry import forward_frames
-from .layout import N_INFO, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, MethodCode, Param, read_blob, read_params, write_info
+from .chain import angles_from_chain, cfg_from_params, topology
+from .constraints import limits_of
+from .layout import N_INFO, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, MethodCode, Param, read_blob, read_params, read_snapshot, write_info
 from .paper import paper_space, solve_paper
 from .problem import Outputs, Problem, problem_of
 from .strategy import fabrikc_space, solve_fabrikc
 from .target import target_of
 
-__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "default_start", "verify", "checked_target"]
+__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "default_start", "verify", "checked_target"]
 
 
 @kernel
@@ -241,4 +243,30 @@ def solve_many(blob, targets, start, params, cfg_out, info_out):
     hist = np.empty(0)
     trace = np.empty((0, 1))
     for j in prange(targets.shape[0]):
-        _solve_any(_prepare(table, base, start, targets[j], params, Outputs(cfg_out[j], hist, trace), info_out[j]))
+        _solve_row(table, base, targets[j], start, params, Outputs(cfg_out[j], hist, trace), info_out[j])
+
+
+@kernel
+def _solve_row(table, base, target, start, params, out, info):
+    """One row of ``solve_many`` (a call, not inlined into the parallel loop, whose analysis
+    of array shapes does not follow the solvers' workspaces)."""
+    _solve_any(_prepare(table, base, start, target, params, out, info))
+
+
+@entry_kernel
+def snapshot_configurations(blob, trace, out):
+    """The configuration (n, 3) of every trace snapshot row into out (rows, n, 3): θ, δ from
+    the chain's directions (eqs. 6, 7, 13), δ = 0 where a segment is straight."""
+    base, table = read_blob(blob)
+    topo = topology(table)
+    lim = limits_of(table, topo)
+    th = np.zeros(topo.m)
+    de = np.zeros(topo.m)
+    R = np.empty((3, 3))
+    for row in range(trace.shape[0]):
+        _J, D, _l, L, S = read_snapshot(trace, row, topo.m)
+        for k in range(topo.m):
+            th[k] = 0.0
+            de[k] = 0.0
+        angles_from_chain(base, D, th, de, R)
+        cfg_from_params(table, topo, lim, th, de, L, S, out[row])

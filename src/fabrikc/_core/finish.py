@@ -59,7 +59,7 @@ class FinishSpace(NamedTuple):
 def finish_space(lim, has_dir):
     """The FinishSpace for these limits and a target with or without a direction."""
     m = lim.bmax.shape[0]
-    var = variables(m - 1 if has_dir else m, lim)
+    var = variables(m - 1 if has_dir and m > 0 else m, lim)  # a straight-only robot (m = 0) is never finished
     nx = var.nx
     kw = max(4, nx)
     vec = np.empty((3, nx))

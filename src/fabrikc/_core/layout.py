@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import inlined_kernel, leaf_kernel
+from ._jit import inlined_kernel, kernel, leaf_kernel
 
 __all__ = [
     "Kind",
@@ -39,13 +39,17 @@ __all__ = [
     "unpack_blob",
     "pack_params",
     "output_size",
+    "output_configuration",
+    "output_history",
     "split_output",
     "trace_width",
     "split_snapshot",
+    "pack_snapshot",
     "fault_message",
     "write_info",
     "read_blob",
     "write_snapshot",
+    "read_snapshot",
 ]
 
 
@@ -185,9 +189,19 @@ def output_size(n: int, history: int = 0) -> int:
     return N_INFO + 3 * n + history
 
 
+def output_configuration(out: np.ndarray, n: int) -> np.ndarray:
+    """The configuration (n, 3) view of a solve's output array."""
+    return out[N_INFO : N_INFO + 3 * n].reshape(n, 3)
+
+
+def output_history(out: np.ndarray, n: int) -> np.ndarray:
+    """The history view of a solve's output array (as long as it had room for)."""
+    return out[N_INFO + 3 * n :]
+
+
 def split_output(out: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(info (N_INFO,), configuration (n, 3), history) views of a solve's output array."""
-    return out[:N_INFO], out[N_INFO : N_INFO + 3 * n].reshape(n, 3), out[N_INFO + 3 * n :]
+    return out[:N_INFO], output_configuration(out, n), output_history(out, n)
 
 
 def trace_width(m: int) -> int:
@@ -200,6 +214,11 @@ def split_snapshot(row: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, np.
     d0 = 3 * m
     l0 = d0 + 3 * (m + 1)
     return row[:d0].reshape(m, 3), row[d0:l0].reshape(m + 1, 3), row[l0 : l0 + m], row[l0 + m : l0 + 2 * m], row[l0 + 2 * m : l0 + 3 * m + 1]
+
+
+def pack_snapshot(J: np.ndarray, D: np.ndarray, l: np.ndarray, L: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """A trace snapshot row from the joint chain's arrays (the inverse of :func:`split_snapshot`)."""
+    return np.concatenate((np.ravel(J), np.ravel(D), l, L, S)).astype(float)
 
 
 def fault_message(code: int, position: list[float], direction: list[float]) -> str:
@@ -266,3 +285,11 @@ def write_snapshot(trace, row, chain):
         trace[row, o] = chain.S[g]
         o += 1
 
+
+@kernel
+def read_snapshot(trace, row, m):
+    """(J (m, 3), D (m+1, 3), l (m,), L (m,), S (m+1,)) views of ``trace[row]`` (as split_snapshot)."""
+    d0 = 3 * m
+    l0 = d0 + 3 * (m + 1)
+    r = trace[row]
+    return (r[:d0].reshape((m, 3)), r[d0:l0].reshape((m + 1, 3)), r[l0 : l0 + m], r[l0 + m : l0 + 2 * m], r[l0 + 2 * m : l0 + 3 * m + 1])

@@ -1,0 +1,71 @@
+"""The solve options, each defined once: methods, tolerances, bounds, and when a solution counts.
+
+``solve``, ``solve_batch`` and ``trace`` validate their options here (:func:`check_options`)
+and judge convergence by :func:`is_converged`; the CLI and the benchmarks read the methods
+from :data:`Method`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal, get_args
+
+import numpy as np
+
+from ._core.layout import MethodCode
+from ._errors import InputError
+
+__all__ = [
+    "Method",
+    "METHODS",
+    "DEFAULT_TOL",
+    "DEFAULT_MAX_ITER",
+    "DIRECTION_TOL",
+    "SolveOptions",
+    "check_options",
+    "is_converged",
+]
+
+#: ``"fabrikc"``: limits inside the phases, stall escapes, Gauss–Newton finish (default).
+#: ``"paper"``: the plain algorithm of Section III, limits checked only afterwards.
+#: ``"jacobian"``: the paper's generalized-inverse Jacobian baseline (compiled).
+#: ``"dls"``: damped least squares / Levenberg–Marquardt baseline (compiled).
+Method = Literal["fabrikc", "paper", "jacobian", "dls"]
+
+#: The method names, in the order of :data:`Method`.
+METHODS: tuple[str, ...] = get_args(Method)
+
+_CODE = {name: int(MethodCode[name.upper()]) for name in METHODS}
+
+#: Position tolerance ε, robot units.
+DEFAULT_TOL = 1e-3
+#: Iteration bound: reaching iterations, Gauss–Newton steps and escape iterations, over all restarts.
+DEFAULT_MAX_ITER = 1000
+#: A solution's tip direction must be within this angle (radians) of the target's.
+DIRECTION_TOL = 1e-6
+
+
+#: Checked options of a solve: (tol, max_iter, method, code), code the method's
+#: layout.MethodCode. A plain tuple: a NamedTuple costs 0.6 µs to build, 5 % of a call.
+SolveOptions = tuple[float, int, str, int]
+
+
+def check_options(tol: Any, max_iter: Any, method: Any) -> SolveOptions:
+    """The options, checked, with one-line errors naming the option."""
+    code = _CODE.get(method) if isinstance(method, str) else None
+    if type(tol) is float and type(max_iter) is int and 0.0 < tol < math.inf and max_iter >= 0 and code is not None:
+        return tol, max_iter, method, code  # the common case, checked cheaply
+    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.integer, np.floating)) or not (math.isfinite(tol) and tol > 0):
+        raise InputError(f"tol must be a positive number, got {tol!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 0:
+        raise InputError(f"max_iter must be a non-negative integer, got {max_iter!r}")
+    if code is None:
+        raise InputError(f"unknown method {method!r} (one of {', '.join(METHODS)})")
+    return float(tol), int(max_iter), method, code
+
+
+def is_converged(position_error: Any, direction_error: Any, within_limits: Any, tol: float) -> Any:
+    """The one convergence rule, for one solution (floats and a bool) or many (arrays):
+    the tip within ``tol`` of the target, its direction within :data:`DIRECTION_TOL`
+    (0 when the target has none), and every θ and length inside its limits."""
+    return (position_error <= tol) & (direction_error <= DIRECTION_TOL) & within_limits

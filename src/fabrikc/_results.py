@@ -1,0 +1,231 @@
+"""What the solvers return: results verified by independent forward kinematics, and the
+error raised when a strict solve does not reach its target."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._core.layout import Info, output_configuration, output_history
+from ._errors import FabrikcError
+from ._model import Configuration, Robot
+from ._options import is_converged
+
+__all__ = ["ForwardResult", "SolveResult", "BatchResult", "UnreachableTarget", "solution_object"]
+
+
+@dataclass(frozen=True, slots=True)
+class ForwardResult:
+    """Forward kinematics of a configuration.
+
+    Attributes:
+        frames: Homogeneous frames in world coordinates, shape (n+1, 4, 4): index 0
+            is the base, index i the end of segment i-1 (i = 1..n).
+    """
+
+    frames: np.ndarray
+
+    @property
+    def tip(self) -> np.ndarray:
+        """The tip frame, shape (4, 4)."""
+        return self.frames[-1]
+
+    @property
+    def tip_position(self) -> np.ndarray:
+        """Tip position p_ne, shape (3,), robot units."""
+        return self.frames[-1, :3, 3]
+
+    @property
+    def tip_direction(self) -> np.ndarray:
+        """Tip pointing direction ẑ_ne (unit), shape (3,)."""
+        return self.frames[-1, :3, 2]
+
+
+def solution_object(
+    converged: bool,
+    iterations: int,
+    position_error: float,
+    direction_error: float,
+    within_limits: bool,
+    restarts: int,
+    method: str,
+    configuration: Configuration,
+    tip_position: np.ndarray,
+    tip_direction: np.ndarray,
+) -> dict[str, Any]:
+    """The CLI's JSON solution object (one place for its fields, single and batch)."""
+    return {
+        "converged": bool(converged),
+        "iterations": int(iterations),
+        "position_error": float(position_error),
+        "direction_error": float(direction_error),
+        "within_limits": bool(within_limits),
+        "restarts": int(restarts),
+        "method": method,
+        "configuration": configuration.to_list(),
+        "tip": {"position": tip_position.tolist(), "direction": tip_direction.tolist()},
+    }
+
+
+class SolveResult:
+    """The outcome of :func:`~fabrikc.solve`, verified by independent forward kinematics.
+
+    Read-only (a slotted class rather than a frozen dataclass: it is built on every
+    call of the hot path, so its attributes are views computed on access).
+
+    Attributes:
+        converged: True only if the forward kinematics of ``configuration`` puts the
+            tip within ``tol`` of the target position, within ``DIRECTION_TOL``
+            of the target direction (when one was given), and every θ and length
+            is inside the robot's limits.
+        iterations: Reaching iterations, Gauss–Newton steps and escape iterations used
+            (at most ``max_iter``).
+        position_error: |p_tip - p*| of ``configuration``, robot units.
+        direction_error: Angle between tip and target directions, radians
+            (0.0 when the target has no direction).
+        configuration: The returned configuration (the best one seen).
+        tip_position, tip_direction: Tip pose of ``configuration``, shape (3,).
+        within_limits: Whether every θ and length is inside its limits.
+        restarts: Seeded restarts used (method ``"fabrikc"``).
+        method: The method that produced it.
+        history: Position error before the first and after every reaching
+            iteration, when requested (``history=True``), else ``None``.
+    """
+
+    __slots__ = ("_robot", "_out", "_tol", "_method", "_has_history")
+
+    def __init__(self, robot: Robot, out: np.ndarray, tol: float, method: str, has_history: bool) -> None:
+        # out: a solve's output array as the kernel wrote it (layout.split_output)
+        out.setflags(write=False)
+        self._robot = robot
+        self._out = out
+        self._tol = tol
+        self._method = method
+        self._has_history = has_history
+
+    @property
+    def converged(self) -> bool:
+        out = self._out
+        return bool(is_converged(out[Info.POS_ERR], out[Info.DIR_ERR], out[Info.LIMITS_OK] != 0.0, self._tol))
+
+    @property
+    def iterations(self) -> int:
+        return int(self._out[Info.ITER])
+
+    @property
+    def position_error(self) -> float:
+        return float(self._out[Info.POS_ERR])
+
+    @property
+    def direction_error(self) -> float:
+        return float(self._out[Info.DIR_ERR])
+
+    @property
+    def within_limits(self) -> bool:
+        return bool(self._out[Info.LIMITS_OK] != 0.0)
+
+    @property
+    def restarts(self) -> int:
+        return int(self._out[Info.RESTARTS])
+
+    @property
+    def configuration(self) -> Configuration:
+        return Configuration._trusted(self._robot, output_configuration(self._out, self._robot.n_segments))
+
+    @property
+    def tip_position(self) -> np.ndarray:
+        return self._out[Info.TIP : Info.TIP + 3]
+
+    @property
+    def tip_direction(self) -> np.ndarray:
+        return self._out[Info.TIP_DIR : Info.TIP_DIR + 3]
+
+    @property
+    def method(self) -> str:
+        return self._method
+
+    @property
+    def history(self) -> np.ndarray | None:
+        if not self._has_history:
+            return None
+        return output_history(self._out, self._robot.n_segments)[: int(self._out[Info.NHIST])]
+
+    def __repr__(self) -> str:
+        return (
+            f"SolveResult(converged={self.converged}, iterations={self.iterations}, "
+            f"position_error={self.position_error:.3g}, direction_error={self.direction_error:.3g}, "
+            f"restarts={self.restarts}, method={self._method!r})"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON solution object of the CLI."""
+        return solution_object(
+            self.converged, self.iterations, self.position_error, self.direction_error, self.within_limits,
+            self.restarts, self._method, self.configuration, self.tip_position, self.tip_direction,
+        )
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Solutions of N targets, each verified by independent forward kinematics.
+
+    Attributes:
+        converged: (N,) bool, as :attr:`SolveResult.converged` per target.
+        iterations: (N,) int.
+        position_error: (N,) float, robot units.
+        direction_error: (N,) float, radians (0 for position-only targets).
+        within_limits: (N,) bool.
+        restarts: (N,) int.
+        configurations: (N, n, 3) float, rows ``[theta, delta, length]`` per segment.
+        tip_positions, tip_directions: (N, 3) float.
+
+    The arrays are read-only (copy one to change it).
+    """
+
+    robot: Robot
+    converged: np.ndarray
+    iterations: np.ndarray
+    position_error: np.ndarray
+    direction_error: np.ndarray
+    within_limits: np.ndarray
+    restarts: np.ndarray
+    configurations: np.ndarray
+    tip_positions: np.ndarray
+    tip_directions: np.ndarray
+    method: str
+
+    def __len__(self) -> int:
+        return int(self.converged.shape[0])
+
+    def configuration(self, i: int) -> Configuration:
+        """The configuration of target ``i``."""
+        rows = self.configurations[i]
+        if not rows.flags.writeable and rows.flags.c_contiguous:  # as solve_batch made it: no copy, no re-check
+            return Configuration._trusted(self.robot, rows)
+        return Configuration.from_array(self.robot, rows)
+
+    def to_dict(self, i: int) -> dict[str, Any]:
+        """Target ``i`` as the CLI's JSON solution object."""
+        return solution_object(
+            self.converged[i], self.iterations[i], self.position_error[i], self.direction_error[i], self.within_limits[i],
+            self.restarts[i], self.method, self.configuration(i), self.tip_positions[i], self.tip_directions[i],
+        )
+
+
+class UnreachableTarget(FabrikcError):
+    """Raised by ``solve(..., strict=True)`` when no configuration met the target.
+
+    Attributes:
+        best: The :class:`SolveResult` of the closest configuration found.
+        error: Its true (forward-kinematics) tip position error, robot units.
+    """
+
+    def __init__(self, best: SolveResult, error: float):
+        self.best = best
+        self.error = error
+        super().__init__(f"target not reached: closest configuration is {error:.6g} robot units away")
+
+    def __reduce__(self) -> tuple[Any, ...]:  # keep picklable with the extra arguments
+        return (type(self), (self.best, self.error))
