@@ -127,6 +127,7 @@ def _random_family_robot(rng):
     return Robot(tuple(segs))
 
 
+@pytest.mark.perf_regression
 def test_regression_straight_middle_segment_stall(case1):
     # The plain paper method stalls here with the middle segment (almost) exactly straight.
     positions, directions = fabrikc.random_targets(case1, 30, np.random.default_rng(5))
@@ -231,6 +232,7 @@ def test_default_start_fits_the_feed_to_the_target_distance(case2, distance, fee
     assert given_start.gaps[0] == pytest.approx(75.0, abs=1e-12)
 
 
+@pytest.mark.perf_regression
 def test_default_start_avoids_the_long_feed_basin(case2):
     # A target near the base (feed almost retracted): from a mid-range feed the limited
     # reaching phases ran the feed out to 150 mm with the bends pinned at 90° and needed
@@ -247,6 +249,7 @@ def test_default_start_avoids_the_long_feed_basin(case2):
         assert converged and restarts == 0 and iterations <= 10
 
 
+@pytest.mark.perf_regression
 def test_restarts_finish_their_own_run_not_the_stuck_chain(case2):
     # Both bends of the solution lie just inside their 90° limits. From the default
     # start every method stops on a limit-made minimum (the last bend pinned at 90°,
@@ -260,6 +263,7 @@ def test_restarts_finish_their_own_run_not_the_stuck_chain(case2):
     _assert_solved(case2, result, p, z)
 
 
+@pytest.mark.perf_regression
 def test_gauss_newton_leaves_a_last_bend_pinned_on_its_limit(case1):
     # The solution's last bend is on its 90° limit, so after the first reaching iteration
     # the chain starts the Gauss-Newton finish with θ_last exactly on the limit. Every
@@ -274,6 +278,7 @@ def test_gauss_newton_leaves_a_last_bend_pinned_on_its_limit(case1):
     assert result.configuration.theta[2] <= math.pi / 2
 
 
+@pytest.mark.perf_regression
 def test_gauss_newton_leaves_the_limit_when_another_bend_is_pinned_too():
     # Five segments, the last two bends both on their 90° limits at the solution: pulling
     # θ_last back inside along its plain gradient pushed the fourth bend past its own limit,
@@ -304,6 +309,7 @@ def test_max_iter_bounds_all_the_work(case2, max_iter):
         assert batch.iterations[0] <= max_iter
 
 
+@pytest.mark.perf_regression
 def test_every_restart_tries_least_squares_from_its_own_start(case2):
     # Both bends near their 90° limits and the feed almost at its end: the reaching phases
     # stall from the default start and from most seeded starts. Least squares from a

@@ -106,6 +106,7 @@ def test_initial_configuration_is_used(case1):
     np.testing.assert_allclose(result.configuration.as_array(), cfg, rtol=0, atol=1e-12)
 
 
+@pytest.mark.perf_regression
 def test_a_bent_start_near_the_target_is_finished_by_gauss_newton_at_once(case1, case2, rng):
     # In a control loop the start is the previous solution: no reaching iteration is
     # spent on it (the history holds the start's error only), two or three steps finish it.

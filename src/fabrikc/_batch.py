@@ -61,7 +61,7 @@ def solve_batch(
     targets = np.zeros((n_targets, 6))
     targets[:, :3] = pos
     has_dir = directions is not None
-    if has_dir:
+    if directions is not None:
         dirs = _rows3(directions, "directions")
         if dirs.shape[0] != n_targets:
             raise InputError(f"directions has {dirs.shape[0]} rows but positions has {n_targets}")

@@ -38,7 +38,7 @@ def arrays_of(robot: Robot) -> RobotArrays:
     if arrays is None:
         arrays = _build(robot)
         robot._derived["arrays"] = arrays
-    return arrays  # type: ignore[no-any-return]
+    return arrays
 
 
 def _build(robot: Robot) -> RobotArrays:

@@ -73,19 +73,8 @@ def robot_from_dict(data: dict[str, Any], *, source: str | None = None) -> Robot
             lo, hi = length
         else:
             lo = hi = length
-        if stype is SegmentType.PRISMATIC and not isinstance(length, list):
-            raise RobotError(
-                "a prismatic segment needs a range [min, max]", source=source, field=f"{where}.length"
-            )
-        if stype is SegmentType.RIGID and isinstance(length, list):
-            raise RobotError("a rigid segment has one fixed length", source=source, field=f"{where}.length")
-        bend = item.get("max_bend_deg")
-        if bend is not None and stype is not SegmentType.CONTINUUM:
-            raise RobotError(
-                "max_bend_deg is only allowed on continuum segments", source=source, field=f"{where}.max_bend_deg"
-            )
-        try:
-            segments.append(Segment(stype, lo, hi, bend))
+        try:  # the segment rules live in Segment; here they get the file and the field
+            segments.append(Segment(stype, lo, hi, item.get("max_bend_deg")))
         except RobotError as exc:
             raise RobotError(exc.reason, source=source, field=f"{where}.{exc.field}") from None
     kwargs: dict[str, Any] = {}

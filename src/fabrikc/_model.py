@@ -83,6 +83,8 @@ class Segment:
                 f"length range min {self.length_min:g} > max {self.length_max:g}", field="length"
             )
         fixed = self.length_min == self.length_max
+        if self.type is SegmentType.RIGID and not fixed:
+            raise RobotError("a rigid segment has one fixed length", field="length")
         if self.type is SegmentType.PRISMATIC:
             if self.length_min < 0:
                 raise RobotError(f"length must be >= 0, got {self.length_min:g}", field="length")
@@ -110,8 +112,6 @@ class Segment:
     def rigid(cls, length: float) -> "Segment":
         """A straight segment of fixed ``length``."""
         lo, hi = _length_range(length)
-        if lo != hi:
-            raise RobotError("a rigid segment has one fixed length", field="length")
         return cls(SegmentType.RIGID, lo, hi)
 
     @classmethod
@@ -133,7 +133,7 @@ def _length_range(length: float | Sequence[float]) -> tuple[float, float]:
     if isinstance(length, (list, tuple)):
         if len(length) != 2:
             raise RobotError(f"length range must be [min, max], got {list(length)!r}", field="length")
-        return length[0], length[1]  # type: ignore[return-value]
+        return length[0], length[1]
     return length, length  # type: ignore[return-value]
 
 
@@ -218,6 +218,8 @@ class Configuration:
     theta: np.ndarray
     delta: np.ndarray
     length: np.ndarray
+    # The one read-only (n, 3) array holding the values; theta, delta, length are its columns.
+    _rows: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = self.robot.n_segments

@@ -47,7 +47,7 @@ DIRECTION_TOL = 1e-6
 
 #: Checked options of a solve: (tol, max_iter, method, code), code the method's
 #: layout.MethodCode. A plain tuple: a NamedTuple costs 0.6 µs to build, 5 % of a call.
-SolveOptions = tuple[float, int, str, int]
+SolveOptions = tuple[float, int, Method, int]
 
 
 def check_options(tol: Any, max_iter: Any, method: Any) -> SolveOptions:

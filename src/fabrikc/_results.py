@@ -4,7 +4,7 @@ error raised when a strict solve does not reach its target."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -30,7 +30,7 @@ class ForwardResult:
     @property
     def tip(self) -> np.ndarray:
         """The tip frame, shape (4, 4)."""
-        return self.frames[-1]
+        return cast(np.ndarray, self.frames[-1])
 
     @property
     def tip_position(self) -> np.ndarray:

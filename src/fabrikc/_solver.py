@@ -22,14 +22,14 @@ from ._results import ForwardResult, SolveResult, UnreachableTarget
 __all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "raise_input_fault"]
 
 
-def _read3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
+def _read3(value: Any, what: str) -> tuple[float, float, float]:
     """Three finite floats from a sequence or array (fast path for the per-call API)."""
     try:
         if type(value) is np.ndarray and value.shape == (3,):
             x, y, z = value.tolist()  # fast path: the usual call from numpy code
             x, y, z = float(x), float(y), float(z)
         else:
-            a, b, c = value  # type: ignore[misc]
+            a, b, c = value
             x, y, z = float(a), float(b), float(c)
     except (TypeError, ValueError):
         size = np.size(value) if not isinstance(value, str) else len(value)

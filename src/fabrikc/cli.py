@@ -126,7 +126,7 @@ def _cmd_solve(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _solution(result: Any, with_history: bool) -> dict[str, Any]:
-    obj = result.to_dict()
+    obj: dict[str, Any] = result.to_dict()
     if with_history and result.history is not None:
         obj["history"] = result.history.tolist()
     return obj

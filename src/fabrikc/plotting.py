@@ -46,7 +46,7 @@ SEGMENT_STYLE: dict[SegmentType, dict[str, Any]] = {
 }
 
 
-def _mpl():
+def _mpl() -> tuple[Any, Any]:
     try:
         import matplotlib  # noqa: F401
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -223,7 +223,7 @@ def draw_history(axes: Sequence[Any], trace: Trace) -> None:
         a.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
-def _figure(width: float, height: float):
+def _figure(width: float, height: float) -> Any:
     Figure, Canvas = _mpl()
     fig = Figure(figsize=(width, height), dpi=100)
     Canvas(fig)
@@ -297,7 +297,7 @@ def animate_phases(trace: Trace, path: str | os.PathLike[str], *, fps: float = 3
         ax.set_title(title, fontsize=10)
 
     anim = FuncAnimation(fig, frame, frames=n_frames, interval=1000.0 / fps)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
+    anim.save(str(path), writer=PillowWriter(fps=fps))  # type: ignore[arg-type]  # a float rate works
     return n_frames
 
 
@@ -325,8 +325,8 @@ def write_html(
                 showlegend=kind not in shown, line={"color": _plotly_color(style["color"]), "width": 2 * style["linewidth"],
                                                     "dash": "dash" if kind is SegmentType.PRISMATIC else "solid"}))
             shown.add(kind)
-    for p, d in targets:
-        p = np.asarray(p, dtype=float)
+    for position, d in targets:
+        p = np.asarray(position, dtype=float)
         fig.add_trace(go.Scatter3d(x=[p[0]], y=[p[1]], z=[p[2]], mode="markers", name="target",
                                    marker={"color": "crimson", "size": 4}, showlegend=False))
         if d is not None:
@@ -359,7 +359,7 @@ def plot_many(
         return
     fig = _figure(9.0, 8.0)
     ax = fig.add_subplot(projection="3d")
-    allp = []
+    allp: list[np.ndarray] = []
     for res, (p, d) in zip(results, targets):
         pts = draw_robot(ax, robot, res.configuration, frames=False, virtual=False, alpha=0.6 if res.converged else 0.2)
         allp.extend(q for _, q in pts)

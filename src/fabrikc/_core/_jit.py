@@ -26,12 +26,15 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
-from numba import njit
+from numba import njit as _numba_njit
 from numba.core import caching, event
 
 __all__ = ["entry_kernel", "kernel", "leaf_kernel", "inlined_kernel", "parallel_kernel", "CORE_DIR", "core_source_hash", "compile_notice"]
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+# numba's own stubs do not know its private options (_nrt); the decorators here are typed instead.
+njit: Any = _numba_njit
 
 CORE_DIR = Path(__file__).resolve().parent
 
@@ -57,16 +60,16 @@ def _caching_class(*names: str) -> Any:
     raise ImportError(f"numba.core.caching has none of {', '.join(names)}: this numba is not supported")
 
 
-_CacheImpl = _caching_class("CacheImpl", "_CacheImpl")
-_InTree = _caching_class("InTreeCacheLocator", "_InTreeCacheLocator")
-_UserWide = _caching_class("UserWideCacheLocator", "_UserWideCacheLocator")
+_CacheImpl: Any = _caching_class("CacheImpl", "_CacheImpl")
+_InTree: Any = _caching_class("InTreeCacheLocator", "_InTreeCacheLocator")
+_UserWide: Any = _caching_class("UserWideCacheLocator", "_UserWideCacheLocator")
 
 
 def _in_core(py_file: str) -> bool:
     return Path(py_file).resolve().parent == CORE_DIR
 
 
-class CoreInTreeLocator(_InTree):  # type: ignore[misc]
+class CoreInTreeLocator(_InTree):
     """The core's ``__pycache__``, stamped with the hash of all core sources."""
 
     def get_source_stamp(self) -> str:
@@ -77,7 +80,7 @@ class CoreInTreeLocator(_InTree):  # type: ignore[misc]
         return super().from_function(py_func, py_file) if _in_core(py_file) else None
 
 
-class CoreUserWideLocator(_UserWide):  # type: ignore[misc]
+class CoreUserWideLocator(_UserWide):
     """The user-wide numba cache (an install without a writable tree), stamped likewise."""
 
     def get_source_stamp(self) -> str:
@@ -101,18 +104,18 @@ _INTERNAL: dict[str, Any] = {"no_cpython_wrapper": True, "no_cfunc_wrapper": Tru
 
 def entry_kernel(func: F) -> F:
     """A kernel called from Python: wrapped, and cached on disk."""
-    return njit(cache=True, error_model="numpy", _nrt=True)(func)  # type: ignore[no-any-return]
+    return njit(cache=True, error_model="numpy", _nrt=True)(func)
 
 
 def kernel(func: F) -> F:
     """A kernel that allocates: with numba's runtime, even when a leaf kernel calls it (numba
     would otherwise inherit the caller's setting)."""
-    return njit(error_model="numpy", _nrt=True, **_INTERNAL)(func)  # type: ignore[no-any-return]
+    return njit(error_model="numpy", _nrt=True, **_INTERNAL)(func)
 
 
 def leaf_kernel(func: F) -> F:
     """A kernel that allocates nothing and returns no array: without numba's runtime."""
-    return njit(error_model="numpy", _nrt=False, **_INTERNAL)(func)  # type: ignore[no-any-return]
+    return njit(error_model="numpy", _nrt=False, **_INTERNAL)(func)
 
 
 def inlined_kernel(func: F) -> F:
@@ -123,15 +126,15 @@ def inlined_kernel(func: F) -> F:
     calls costs compile time; and views built inside the allocating caller cost no
     reference counts across a call.
     """
-    return njit(error_model="numpy", inline="always", **_INTERNAL)(func)  # type: ignore[no-any-return]
+    return njit(error_model="numpy", inline="always", **_INTERNAL)(func)
 
 
 def parallel_kernel(func: F) -> F:
     """An entry kernel whose ``prange`` loops are spread over numba's threads."""
-    return njit(cache=True, parallel=True, error_model="numpy", _nrt=True)(func)  # type: ignore[no-any-return]
+    return njit(cache=True, parallel=True, error_model="numpy", _nrt=True)(func)
 
 
-class _CompileNotice(event.Listener):  # type: ignore[misc]
+class _CompileNotice(event.Listener):
     """Prints one line on stderr at the first compilation it hears of."""
 
     def __init__(self, what: str) -> None:
@@ -141,7 +144,7 @@ class _CompileNotice(event.Listener):  # type: ignore[misc]
     def on_start(self, ev: Any) -> None:
         if not self.shown:
             self.shown = True
-            sys.stderr.write(f"fabrikc: compiling the {self.what} (once per install, about 20 s) ...\n")
+            sys.stderr.write(f"fabrikc: compiling the {self.what} (once per install; up to a minute on two cores) ...\n")
             sys.stderr.flush()
 
     def on_end(self, ev: Any) -> None:

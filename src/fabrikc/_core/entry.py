@@ -10,9 +10,11 @@ eqs. 1–2, not the solver's joint chain) before reporting it.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 import numpy as np
 from numba import prange
+
+Array = np.ndarray  # the entries' annotations, for type checkers (numba types its arguments itself)
 
 from ._jit import entry_kernel, inlined_kernel, kernel, parallel_kernel
 from .baselines import baseline_space, solve_baseline
@@ -192,7 +194,10 @@ def _packed(blob, start, out, values, options):
 
 
 @entry_kernel
-def solve_packed_fabrikc(blob, start, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method, default):
+def solve_packed_fabrikc(
+    blob: Array, start: Array, out: Array, x: float, y: float, z: float, zx: float, zy: float, zz: float,
+    has_dir: int, tol: float, max_iter: int, method: int, default: int,
+) -> int:
     fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
     if fault == Fault.NONE.value:
         _report(pr, solve_fabrikc(pr.pb, fabrikc_space(pr.pb), pr.start))
@@ -200,7 +205,10 @@ def solve_packed_fabrikc(blob, start, out, x, y, z, zx, zy, zz, has_dir, tol, ma
 
 
 @entry_kernel
-def solve_packed_paper(blob, start, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method, default):
+def solve_packed_paper(
+    blob: Array, start: Array, out: Array, x: float, y: float, z: float, zx: float, zy: float, zz: float,
+    has_dir: int, tol: float, max_iter: int, method: int, default: int,
+) -> int:
     fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
     if fault == Fault.NONE.value:
         _report(pr, solve_paper(pr.pb, paper_space(pr.pb), pr.start))
@@ -208,19 +216,22 @@ def solve_packed_paper(blob, start, out, x, y, z, zx, zy, zz, has_dir, tol, max_
 
 
 @entry_kernel
-def solve_packed_baseline(blob, start, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, method, default):
+def solve_packed_baseline(
+    blob: Array, start: Array, out: Array, x: float, y: float, z: float, zx: float, zy: float, zz: float,
+    has_dir: int, tol: float, max_iter: int, method: int, default: int,
+) -> int:
     fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
     if fault == Fault.NONE.value:
         _report(pr, solve_baseline(pr.pb, baseline_space(pr.pb.lim, pr.pb.tgt.has_dir), pr.start))
     return fault
 
 
-#: The per-call entry of each MethodCode, by its value.
-SOLVE_PACKED = (solve_packed_paper, solve_packed_fabrikc, solve_packed_baseline, solve_packed_baseline)
+#: The per-call entry of each MethodCode, by its value (numba dispatchers).
+SOLVE_PACKED: tuple[Any, ...] = (solve_packed_paper, solve_packed_fabrikc, solve_packed_baseline, solve_packed_baseline)
 
 
 @entry_kernel
-def trace_one(blob, values, start, params, hist, trace):
+def trace_one(blob: Array, values: Array, start: Array, params: Array, hist: Array, trace: Array) -> tuple[Array, Array]:
     """Solve the target values (6,) by params (layout.pack_params), recording the joint chain
     after every phase into ``trace`` and the error into ``hist``. Returns (cfg, info)."""
     base, table = read_blob(blob)
@@ -236,7 +247,7 @@ def trace_one(blob, values, start, params, hist, trace):
 
 
 @parallel_kernel
-def solve_many(blob, targets, start, params, cfg_out, info_out):
+def solve_many(blob: Array, targets: Array, start: Array, params: Array, cfg_out: Array, info_out: Array) -> None:
     """Solve checked targets (N, 6) in parallel over numba's threads into cfg_out (N, n, 3),
     info_out (N, N_INFO)."""
     base, table = read_blob(blob)
@@ -254,7 +265,7 @@ def _solve_row(table, base, target, start, params, out, info):
 
 
 @entry_kernel
-def snapshot_configurations(blob, trace, out):
+def snapshot_configurations(blob: Array, trace: Array, out: Array) -> None:
     """The configuration (n, 3) of every trace snapshot row into out (rows, n, 3): θ, δ from
     the chain's directions (eqs. 6, 7, 13), δ = 0 where a segment is straight."""
     base, table = read_blob(blob)

@@ -95,7 +95,7 @@ def segment_transform(theta, delta, length, out):
 
 
 @entry_kernel
-def forward_frames(table, base, cfg):
+def forward_frames(table: np.ndarray, base: np.ndarray, cfg: np.ndarray) -> np.ndarray:
     """Frames of the base (index 0) and of every segment end (index i+1), (n+1, 4, 4).
 
     ``cfg`` (n, 3): rows [θ, δ, L]. Each segment's base frame is the previous

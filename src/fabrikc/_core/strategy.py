@@ -266,10 +266,16 @@ def _lcg(state):
     return state, ((state >> 11) & 0x1FFFFFFFFFFFFF) / 9007199254740992.0
 
 
-@kernel
+@leaf_kernel
 def seed_start(restart, lim, ch):
     """A deterministic, diverse start inside the limits for restart number ``restart``:
-    θ = θ_max·√u (uniform over the bending disc), δ uniform, lengths uniform in their ranges."""
+    θ = θ_max·√u, δ and the lengths from successive draws of one linear congruential generator.
+
+    Its successive draws are not independent over the restarts (the second segment's δ is
+    nearly the same at every restart); a splitmix64 draw per variable spreads them evenly,
+    but solved the hardest targets with more restarts (100,000 case-2 targets: 34 → 55
+    restarts, the longest solve 210 → 427 iterations), so these seeds stay.
+    """
     state = np.int64(0x5DEECE66D) + np.int64(restart) * np.int64(0x9E3779B97F4A7C15 >> 1)
     for _ in range(3):
         state, _u = _lcg(state)

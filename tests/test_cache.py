@@ -1,0 +1,51 @@
+"""The compiled core's disk cache: stamped with a hash of all of the core's sources, so an
+edit to any core module makes the next call compile anew (no stale machine code), and the
+one-line notice appears only when something is really compiled."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+
+from fabrikc._core import _jit, entry, geometry
+
+from .conftest import ROOT
+
+_RUN = """
+import sys
+sys.path.insert(0, {pkg!r})
+import numpy as np
+from fabrikc._core import _jit, geometry
+with _jit.compile_notice("test kernel"):
+    frames = geometry.forward_frames(np.array([[0.0, 2.0, 2.0, 1.0, 1.0]]), np.eye(4), np.array([[0.5, 0.2, 2.0]]))
+print(repr(float(frames[1, 2, 3])))
+"""
+
+
+def _run(pkg):
+    proc = subprocess.run([sys.executable, "-c", _RUN.format(pkg=str(pkg))], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.strip(), [line for line in proc.stderr.splitlines() if line.startswith("fabrikc:")]
+
+
+def test_every_entry_is_cached_under_the_hash_of_all_core_sources():
+    for kernel in (*entry.SOLVE_PACKED, entry.trace_one, entry.solve_many, entry.snapshot_configurations, geometry.forward_frames):
+        locator = kernel._cache._impl.locator
+        assert isinstance(locator, (_jit.CoreInTreeLocator, _jit.CoreUserWideLocator)), kernel
+        assert locator.get_source_stamp() == _jit.core_source_hash()
+
+
+def test_an_edit_to_any_core_module_recompiles_and_only_a_compile_says_so(tmp_path):
+    pkg = tmp_path / "pkg"
+    shutil.copytree(ROOT / "src" / "fabrikc", pkg / "fabrikc", ignore=shutil.ignore_patterns("__pycache__"))
+    first, notice = _run(pkg)
+    assert notice == ["fabrikc: compiling the test kernel (once per install; up to a minute on two cores) ..."]
+    again, notice = _run(pkg)  # cached: loaded, not compiled, and nothing said
+    assert (again, notice) == (first, [])
+    # An edit to a module forward_frames only calls (not its own file): numba alone would
+    # load the stale machine code; the core's stamp changes, so it compiles anew.
+    with open(pkg / "fabrikc" / "_core" / "vec3.py", "a") as handle:
+        handle.write("\n# an edit\n")
+    edited, notice = _run(pkg)
+    assert edited == first and len(notice) == 1
