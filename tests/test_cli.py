@@ -12,7 +12,7 @@ import pytest
 import fabrikc
 from fabrikc.cli import build_parser, main
 
-from .conftest import EXAMPLES
+from .conftest import EXAMPLES, ROOT
 
 CASE1 = str(EXAMPLES / "case1.toml")
 CASE2 = str(EXAMPLES / "case2.toml")
@@ -136,18 +136,34 @@ def test_parser_lists_the_commands():
     assert args.command == "solve" and args.target == [1.0, 2.0, 3.0] and args.direction is None
 
 
-def test_bench_quick_writes_markdown_and_json(tmp_path, capsys):
-    out_dir = tmp_path / "new" / "folder"  # made by the bench
-    code = main(["bench", "--quick", "--out", str(out_dir)])
-    capsys.readouterr()
+def test_bench_quick_writes_markdown_and_json_into_its_own_folder(tmp_path, capsys, monkeypatch):
+    tracked = [ROOT / "BENCHMARKS.md", ROOT / "benchmarks" / "results.json"]
+    before = [p.read_bytes() for p in tracked]
+    monkeypatch.chdir(tmp_path)
+    code = main(["bench", "--quick"])
+    err = capsys.readouterr().err
     assert code == 0
-    results = json.loads((out_dir / "results.json").read_text())
+    (folder,) = tmp_path.glob("fabrikc-bench-*")  # a new folder here, named in the output
+    assert f"wrote {folder / 'BENCHMARKS.md'} and {folder / 'results.json'}" in err
+    assert [p.read_bytes() for p in tracked] == before  # the checkout's files are untouched
+    results = json.loads((folder / "results.json").read_text())
     assert results["quick"] is True
-    assert set(results) >= {"machine", "fig5", "table4", "random", "crvis", "scipy", "batch", "cli"}
-    assert results["random"]["case1/pose"]["methods"]["fabrikc"]["success"] >= 0.99
-    text = (out_dir / "BENCHMARKS.md").read_text()
+    assert set(results) >= {"machine", "fig5", "table4", "random", "crvis", "scipy", "batch", "budget", "tracking", "cli"}
+    assert results["random"]["case1/pose"]["batch"]["fabrikc"]["success"] >= 0.99
+    assert results["random"]["case1/pose"]["batch"]["dls"]["batch_us_per_solve"] > 0.0
+    text = (folder / "BENCHMARKS.md").read_text()
     assert "Table IV" in text and "solves/s" in text and results["machine"]["numba"] in text
-    assert results["random"]["case1/pose"]["methods"]["dls"]["batch_us_per_solve"] > 0.0
+    # the report renders the same page from results.json alone, measuring nothing
+    assert main(["bench", "--report", str(folder / "results.json"), "--out", str(tmp_path / "again")]) == 0
+    assert (tmp_path / "again" / "BENCHMARKS.md").read_text() == text
+
+
+def test_bench_runs_chosen_suites_and_refuses_unknown_ones(tmp_path, capsys):
+    assert main(["bench", "--quick", "--only", "fig5,table4", "--out", str(tmp_path)]) == 0
+    assert set(json.loads((tmp_path / "results.json").read_text())) == {"machine", "quick", "block", "fig5", "table4"}
+    capsys.readouterr()
+    assert main(["bench", "--only", "fig6", "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.startswith("fabrikc bench: --only: unknown suite 'fig6' (one of fig5, table4,")
 
 
 def test_bench_out_that_is_a_file_is_refused_before_measuring(tmp_path, capsys):

@@ -93,9 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_target_options(p_plot, "many targets, solutions overlaid (.png, .svg or .html)", 200, ("fabrikc", "paper"))
     p_plot.add_argument("--out", required=True, metavar="FILE", help="output: .png, .svg, .gif or .html")
 
-    p_bench = sub.add_parser("bench", help="run the benchmarks (benchmarks/ in a source checkout); writes BENCHMARKS.md")
-    p_bench.add_argument("--quick", action="store_true", help="small sets: a smoke run of about a minute")
-    p_bench.add_argument("--out", metavar="DIR", help="folder for BENCHMARKS.md (default: the checkout's root)")
+    p_bench = sub.add_parser("bench", help="run the benchmarks (benchmarks/ in a source checkout); writes results.json and BENCHMARKS.md")
+    p_bench.add_argument("--quick", action="store_true", help="small sets: a smoke run of a few minutes")
+    p_bench.add_argument("--out", metavar="DIR", help="folder for results.json and BENCHMARKS.md (default: a new folder here, named in the output)")
+    p_bench.add_argument("--update-checkout", action="store_true", help="write the checkout's own BENCHMARKS.md and benchmarks/results.json")
+    p_bench.add_argument("--only", metavar="SUITE[,SUITE]", help="run these suites only")
+    p_bench.add_argument("--report", metavar="RESULTS.json", help="render BENCHMARKS.md from a results file, measuring nothing")
 
     p_fk = sub.add_parser("fk", help="forward kinematics of a configuration; prints JSON")
     p_fk.add_argument("robot", help="robot file (TOML)")
@@ -236,9 +239,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     spec = importlib.util.spec_from_file_location("fabrikc_benchmarks_run", script)
     module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
     spec.loader.exec_module(module)  # type: ignore[union-attr]
-    argv = ["--quick"] if args.quick else []
-    if args.out:
-        argv += ["--out", args.out]
+    argv = (["--quick"] if args.quick else []) + (["--update-checkout"] if args.update_checkout else [])
+    for flag, value in (("--out", args.out), ("--only", args.only), ("--report", args.report)):
+        if value:
+            argv += [flag, value]
     return int(module.main(argv))
 
 

@@ -1,0 +1,184 @@
+"""BENCHMARKS.md rendered from a results.json alone, without measuring anything.
+
+``python benchmarks/report.py results.json > BENCHMARKS.md`` (or ``fabrikc bench --report``).
+A section appears only if its suite is in the results.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+METHODS = ("fabrikc", "paper", "jacobian", "dls")
+
+
+def fmt(x: float | None, digits: int = 1) -> str:
+    return "–" if x is None else f"{x:.{digits}f}"
+
+
+def _header(res: dict[str, Any]) -> list[str]:
+    m = res["machine"]
+    block = res.get("block", 20)
+    scipy = f", scipy {m['scipy']}" if m.get("scipy") else ""
+    return [
+        "# Benchmarks\n",
+        f"Written by `fabrikc bench`{' (--quick)' if res.get('quick') else ''} on {m['date']}: {m['cpu']}, {m['cores']} cores, "
+        f"{m['platform']}; Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}{scipy}, fabrikc {m['fabrikc']}. "
+        f"All methods were measured side by side in one run, taking turns in blocks of {block} targets (per call); times are "
+        "wall-clock per call of the Python API (`fabrikc.solve`) unless marked batch. The machine is shared and noisy: read "
+        "medians. Success is verified by an independent numpy forward kinematics written from eqs. (1)–(2): tip within 1e-3 "
+        "robot units, direction within 0.01°, every θ and length inside its limits.\n",
+    ]
+
+
+def _random(res: dict[str, Any]) -> list[str]:
+    L = ["## Random reachable targets (forward kinematics of random configurations inside the limits)\n",
+         "Batch columns: wall time of `solve_batch` over all the set's targets on both cores (methods taking turns, median of 5 runs), "
+         "per target (a mean, tails included); the DLS column is the same batch with `method=\"dls\"` and, in brackets, its ratio to "
+         "FABRIKc: the two kernels compared without the Python call around them.\n",
+         "| set | targets | FABRIKc success | paper success | DLS success | FABRIKc it mean / p99 | paper it mean / p99 "
+         "| batch µs/solve FABRIKc | batch µs/solve DLS (ratio) |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for key, e in res["random"].items():
+        f, p, d = e["batch"]["fabrikc"], e["batch"]["paper"], e["batch"]["dls"]
+        L.append(f"| {key} | {e['targets']} | {f['success']:.4f} | {p['success']:.4f} | {d['success']:.4f} | "
+                 f"{f['iterations']['mean']:.1f} / {f['iterations']['p99']:.0f} | {p['iterations']['mean']:.1f} / {p['iterations']['p99']:.0f} | "
+                 f"{f['batch_us_per_solve']:.2f} | {d['batch_us_per_solve']:.2f} ({d['batch_us_per_solve'] / f['batch_us_per_solve']:.2f}×) |")
+    for key, e in res.get("family", {}).items():
+        f, p = e["success"], e["iterations"]
+        us = e["per_call_us"]["fabrikc"]
+        L.append(f"| {key} | {e['targets']} | {f['fabrikc']:.4f} | {f['paper']:.4f} | – | {p['fabrikc']['mean']:.1f} / {p['fabrikc']['p99']:.0f} | "
+                 f"{p['paper']['mean']:.1f} / {p['paper']['p99']:.0f} | – (one robot per target; per call: median {fmt(us['median'])}, p99 {fmt(us['p99'])}) | – |")
+    L += ["\n### One call at a time, every method on the same targets\n",
+          f"Every method solves every target, one `fabrikc.solve` call each, the methods taking turns in blocks of {res.get('block', 20)} "
+          "targets (each runs warm, as in a loop of calls), in three rounds over the set; a target's time is the median of its three "
+          "rounds, and the table gives the median, mean and p99 of those over the targets.\n",
+          "| set | method | success | median µs | mean µs | p99 µs | median it | ratio of medians to FABRIKc |",
+          "|---|---|---|---|---|---|---|---|"]
+    for key, e in res["random"].items():
+        base = e["per_call"]["fabrikc"]["us"]["median"]
+        for method in METHODS:
+            t = e["per_call"][method]
+            L.append(f"| {key} ({e['per_call_targets']}) | {method} | {t['success']:.4f} | {t['us']['median']:.1f} | {t['us']['mean']:.1f} | "
+                     f"{t['us']['p99']:.1f} | {t['iterations']['median']:.0f} | {t['us']['median'] / base:.2f} |")
+    return L
+
+
+def _scipy_and_batch(res: dict[str, Any]) -> list[str]:
+    L = []
+    s = res.get("scipy")
+    if s:
+        L.append(f"\n`scipy.optimize.least_squares` on the same model, box limits and pose residual (case 1, {s['targets']} targets): "
+                 f"success {s['scipy_success']:.3f}, median {s['scipy_us']['median']:.0f} µs; FABRIKc on the same targets: success "
+                 f"{s['fabrikc_success']:.3f}, median {s['fabrikc_us']['median']:.1f} µs — **{s['ratio_median']:.0f}×**.\n")
+    elif "scipy" in res:
+        L.append("\n`scipy.optimize.least_squares`: not measured (scipy was not installed).\n")
+    b = res.get("batch")
+    if b:
+        L.append(f"Batch (`solve_batch`, {res['machine']['numba_threads']} threads): **{b['solves_per_second']:,.0f} case-1 solves/s** "
+                 f"on {b['targets']:,} targets (success {b['success']:.4f}).\n")
+    return L
+
+
+def _budget(res: dict[str, Any]) -> list[str]:
+    budgets = list(next(iter(res["budget"].values())))
+    L = ["### Iteration budget\n",
+         "`max_iter` bounds all the work of a solve (reaching iterations, Gauss–Newton steps, escape iterations): success on random "
+         "targets with direction, by budget (the largest `iterations` used in brackets).\n",
+         "| set | " + " | ".join(f"max_iter {k}" for k in budgets) + " |", "|---|" + "---|" * len(budgets)]
+    for key, rows in res["budget"].items():
+        L.append(f"| {key}/pose | " + " | ".join(f"{rows[k]['success']:.4f} ({rows[k]['max_iterations']})" for k in budgets) + " |")
+    return L + [""]
+
+
+def _tracking(res: dict[str, Any]) -> list[str]:
+    L = ["### Tracking a path: every solve starts from the previous solution\n",
+         "A control loop passes the last solution as `initial`: the poses of a smooth path through random configurations (bending "
+         "vectors and lengths interpolated, about 1 % of their ranges apart), each method starting from its own previous solution, "
+         "taking turns in blocks of targets, in three rounds over the path (a pose's time is the median of its rounds). With direction.\n",
+         "| robot | method | success | median µs | p99 µs | mean it | max it | ratio of medians to FABRIKc |",
+         "|---|---|---|---|---|---|---|---|"]
+    for key, e in res["tracking"].items():
+        base = e["fabrikc"]["us"]["median"]
+        for method in METHODS:
+            t = e[method]
+            L.append(f"| {key} ({e['targets']}) | {method} | {t['success']:.4f} | {t['us']['median']:.1f} | {t['us']['p99']:.1f} | "
+                     f"{t['iterations']['mean']:.2f} | {t['iterations']['max']:.0f} | {t['us']['median'] / base:.2f} |")
+    return L + [""]
+
+
+def _cli(res: dict[str, Any]) -> list[str]:
+    return [f"CLI: `fabrikc solve` on one target, fresh process, warm compile cache: median **{res['cli']['median_s']:.2f} s** wall.\n"]
+
+
+def _fig5(res: dict[str, Any]) -> list[str]:
+    L = ["## Case 1 (Fig. 5): error against iteration\n", "| start | method | converged | iterations | error after iteration 1 (mm) |",
+         "|---|---|---|---|---|"]
+    for key, e in res["fig5"]["runs"].items():
+        start, method = key.split("/")
+        L.append(f"| {start} | {method} | {e['converged']} | {e['iterations']} | {fmt(e['error_after_first'], 4)} |")
+    return L
+
+
+def _table4(res: dict[str, Any]) -> list[str]:
+    t4 = res["table4"]
+    L = [f"\n## Case 2 (Table IV): inspection workload\n\n{t4['targets']} views of the point {t4['center']} at {t4['viewing_distance']} mm, "
+         "the tip pointing at it (viewing directions within 40° of +z; steeper views are out of this robot's reach). Averages over the solved views.\n",
+         "| method | solved | average iterations | max iterations | average time (s) | max time (s) |", "|---|---|---|---|---|---|",
+         "| paper, MATLAB (Table IV) FABRIKc | – | 44.56 | 112 | 0.0222 | 0.0826 |",
+         "| paper, MATLAB (Table IV) Jacobian | – | 1604.8 | 1722 | 0.1926 | 0.2177 |"]
+    for method in METHODS:
+        e = t4["methods"][method]
+        L.append(f"| {method} | {e['solved']}/{t4['targets']} | {fmt(e['average_iterations'])} | {e['max_iterations']} | "
+                 f"{fmt(e['average_time_s'], 7)} | {fmt(e['max_time_s'], 7)} |")
+    return L
+
+
+def _crvis(res: dict[str, Any]) -> list[str]:
+    L = ["\n## External set: CRVisToolkit (`benchmarks/data/crvis`)\n",
+         "Their own figures (README there, first 100 cases × 6 starts, 0.1 mm / 1 mrad): their FABRIKc 86 % at 0.9 ms median solver "
+         "loop, their Newton–Raphson about 1 % at 54 ms. Ours, 1e-3 mm / 0.01°, one straight start:\n",
+         "| set | targets | FABRIKc success | paper success | FABRIKc median µs/call |", "|---|---|---|---|---|"]
+    for key, e in res["crvis"].items():
+        per = e.get("per_call_fabrikc_us")
+        L.append(f"| {key} | {e['targets']} | {e['success']['fabrikc']:.4f} | {e['success']['paper']:.4f} | {fmt(per['median']) if per else '–'} |")
+    return L
+
+
+#: (the results key a section needs, its renderer), in the order of the page.
+SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
+    ("random", _random),
+    ("batch", _scipy_and_batch),
+    ("budget", _budget),
+    ("tracking", _tracking),
+    ("cli", _cli),
+    ("fig5", _fig5),
+    ("table4", _table4),
+    ("crvis", _crvis),
+]
+
+
+def render(res: dict[str, Any]) -> str:
+    """The markdown of a results dict (as results.json holds it)."""
+    lines = _header(res)
+    for key, section in SECTIONS:
+        if key in res:
+            lines += section(res)
+    lines.append("\nRaw figures: `benchmarks/results.json`.\n")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("usage: report.py RESULTS.json  (prints the markdown)", file=sys.stderr)
+        return 2
+    sys.stdout.write(render(json.loads(Path(args[0]).read_text())))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
