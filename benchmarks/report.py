@@ -148,6 +148,47 @@ def _crvis(res: dict[str, Any]) -> list[str]:
     return L
 
 
+def _unreachable(res: dict[str, Any]) -> list[str]:
+    L = ["### Unreachable targets: a fast, honest \"no\"\n",
+         "Per robot, targets beyond its reach (1.05–3 reaches from the base, random directions) and reachable positions with random "
+         "directions that neither FABRIKc nor DLS reaches (kept from a larger random draw), one `fabrikc.solve` each (median of three "
+         "rounds per target). Goal: a mean of at most 100 µs per target over both halves.\n",
+         "| robot | half | targets | mean µs | median µs | p99 µs | reasons |", "|---|---|---|---|---|---|---|"]
+    for key, e in res["unreachable"].items():
+        for half in ("beyond_reach", "impossible_direction"):
+            g = e[half]
+            reasons = ", ".join(f"{k}: {v}" for k, v in sorted(g["reasons"].items()))
+            L.append(f"| {key} | {half.replace('_', ' ')} | {g['targets']} | {g['us']['mean']:.1f} | {g['us']['median']:.1f} | "
+                     f"{g['us']['p99']:.0f} | {reasons} |")
+        L.append(f"| {key} | **both** | | **{e['mean_us']:.0f}** | | | |")
+    return L + [""]
+
+
+def _formats(res: dict[str, Any]) -> list[str]:
+    f = res["formats"]
+    L = ["### The command line's output formats\n",
+         f"`fabrikc solve case1.toml --targets FILE --format csv|jsonl --out FILE` on {f['targets']:,} targets with direction (reading "
+         "and checking the CSV, solving, writing), in this process, against `solve_batch` on the same targets already in memory, "
+         "taking turns (median of 3). Peak memory: the same command in a fresh process. Goals: CSV at least 50 %, JSON Lines at least 25 % "
+         "of `solve_batch`.\n",
+         "| | rows/s | of solve_batch | peak RSS MB |", "|---|---|---|---|",
+         f"| solve_batch | {f['batch_solves_per_second']:,.0f} | 100 % | |"]
+    for fmt in ("csv", "jsonl"):
+        r = f[fmt]
+        L.append(f"| --format {fmt} | {r['rows_per_second']:,.0f} | {100 * r['ratio_to_batch']:.0f} % | {fmt_mb(r['peak_rss_mb'])} |")
+    return L + [""]
+
+
+def fmt_mb(x: float | None) -> str:
+    return "–" if x is None else f"{x:.0f}"
+
+
+def _sampling(res: dict[str, Any]) -> list[str]:
+    s = res["sampling"]
+    rates = ", ".join(f"{k} {v:,.0f}" for k, v in s["targets_per_second"].items())
+    return [f"`fabrikc.random_targets` ({s['targets']:,} targets, median of 5): {rates} targets/s.\n"]
+
+
 #: (the results key a section needs, its renderer), in the order of the page.
 SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("random", _random),
@@ -155,6 +196,9 @@ SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("budget", _budget),
     ("tracking", _tracking),
     ("cli", _cli),
+    ("unreachable", _unreachable),
+    ("formats", _formats),
+    ("sampling", _sampling),
     ("fig5", _fig5),
     ("table4", _table4),
     ("crvis", _crvis),

@@ -26,6 +26,7 @@ from common import ROOT, machine  # noqa: E402
 from harness import BLOCK, as_json  # noqa: E402
 from report import render  # noqa: E402
 
+import suites_first as first  # noqa: E402
 import suites_solver as solver  # noqa: E402
 import suites_use as use  # noqa: E402
 
@@ -33,6 +34,7 @@ import suites_use as use  # noqa: E402
 def suites(quick: bool) -> dict[str, Callable[[Callable[[str], None]], Any]]:
     """Every suite by its results key, sized for a full or a quick run."""
     n, n_timed, n_scipy, n_batch = (500, 200, 20, 20000) if quick else (10000, 2000, 200, 200000)
+    n_unreachable, n_rows = (100, 20000) if quick else (1000, 1000000)
     rng = np.random.default_rng(20261212)
     return {
         "fig5": solver.bench_fig5,
@@ -45,6 +47,9 @@ def suites(quick: bool) -> dict[str, Callable[[Callable[[str], None]], Any]]:
         "budget": lambda say: use.bench_budget(n, say),
         "tracking": lambda say: use.bench_tracking(3 if quick else 21, say),
         "cli": use.bench_cli,
+        "unreachable": lambda say: first.bench_unreachable(n_unreachable, say),
+        "formats": lambda say: first.bench_formats(n_rows, say),
+        "sampling": lambda say: first.bench_sampling(n_rows, say),
     }
 
 

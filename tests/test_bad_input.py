@@ -42,6 +42,11 @@ ROBOT_CASES = [
     ("bend_over", '[[segments]]\ntype = "continuum"\nlength = 40.0\nmax_bend_deg = 181\n', r": segments\[0\]\.max_bend_deg: max_bend_deg must be in \(0, 180\], got 181$"),
     ("bend_nan", '[[segments]]\ntype = "continuum"\nlength = 40.0\nmax_bend_deg = nan\n', r": segments\[0\]\.max_bend_deg: max_bend_deg must be in \(0, 180\], got nan$"),
     ("bend_on_rigid", '[[segments]]\ntype = "rigid"\nlength = 4.0\nmax_bend_deg = 90\n', r": segments\[0\]\.max_bend_deg: max_bend_deg is only allowed on continuum segments$"),
+    ("typo_in_segment", GOOD_SEG + "max_bend = 30\n", r": segments\[0\]\.max_bend: unknown key 'max_bend' \(did you mean max_bend_deg\?\)$"),
+    ("typo_at_top", "base_positon = [0, 0, 0]\n" + GOOD_SEG, r": base_positon: unknown key 'base_positon' \(did you mean base_position\?\)$"),
+    ("segment_singular", '[[segment]]\ntype = "continuum"\nlength = 40.0\n', r": segment: unknown key 'segment' \(did you mean segments\?\)$"),
+    ("unknown_key_far_from_any", "colour = 3\n" + GOOD_SEG, r": colour: unknown key 'colour' \(known: name, units, base_position, base_rotation, segments\)$"),
+    ("unknown_units", 'units = "furlong"\n' + GOOD_SEG, r": units: unknown units 'furlong' \(one of mm, cm, m, in\)$"),
     ("bad_base_rotation", "base_rotation = [[1, 0, 0], [0, 2, 0], [0, 0, 1]]\n" + GOOD_SEG, r": base_rotation: base_rotation must be a proper rotation matrix$"),
 ]
 
@@ -79,6 +84,7 @@ CSV_CASES = [
     ("zero_direction", "x,y,z,dx,dy,dz\n1,2,3,0,0,0\n", r": row 1: direction \(dx, dy, dz\) is zero$"),
     ("bad_header", "a,b,c\n1,2,3\n", r": header: header must be x,y,z,dx,dy,dz or x,y,z, got a,b,c$"),
     ("empty", "", r": empty file"),
+    ("typo_in_header", "x,y,zz\n1,2,3\n", r": header: unknown column 'zz' \(did you mean z\?\)$"),
     ("position_only_columns", "x,y,z\n1,2,3,4\n", r": row 1: expected 3 columns \(x,y,z\), got 4$"),
 ]
 
@@ -126,7 +132,11 @@ CONFIG_CASES = [
      r": configuration\[0\]\.theta: must be a finite number, got 'NaN'$"),
     ("wrong_length", [{"type": "continuum", "length": 55.0, "theta": 0.0, "delta": 0.0}] + [{"type": "continuum", "length": 40.0, "theta": 0, "delta": 0}] * 2,
      r": configuration\[0\]\.length: length 55 outside \[50, 50\]$"),
-    ("not_a_list", {"theta": 1}, r": configuration must be a list of segment objects$"),
+    ("not_a_list", {"theta": 1}, r": configuration must be a list of segment objects, a list of \[theta, delta, length\] rows, or an object holding a 'configuration'$"),
+    ("not_a_list_at_all", 3, r": configuration must be a list of segment objects, a list of \[theta, delta, length\] rows, or an object holding a 'configuration'$"),
+    ("unknown_key", [{"type": "continuum", "length": 50.0, "thetaa": 0.1, "theta": 0.1, "delta": 0.0}] + [{"type": "continuum", "length": 40.0, "theta": 0, "delta": 0}] * 2,
+     r": configuration\[0\]\.thetaa: unknown key 'thetaa' \(did you mean theta\?\)$"),
+    ("row_of_two", [[0.1, 0.2], [0.0, 0.0, 40.0], [0.0, 0.0, 30.0]], r": configuration\[0\]: must be \[theta, delta, length\], got 2 values$"),
 ]
 
 

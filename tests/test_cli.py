@@ -84,7 +84,7 @@ def test_solve_targets_json_lines_in_order(capsys, case1, tmp_path):
     rows = ["x,y,z,dx,dy,dz"] + [",".join(f"{v!r}" for v in map(float, [*p, *z])) for p, z in zip(positions, directions)]
     path.write_text("\n".join(rows) + "\n")
     code, out, err = _run(capsys, ["solve", CASE1, "--targets", str(path), "--max-iter", "200"])
-    assert code == 0 and err == ""
+    assert code == 0 and err == "fabrikc: 5 rows, 4 converged, beyond reach: 1\n"  # the summary, on stderr
     lines = [json.loads(line) for line in out.splitlines()]
     assert len(lines) == 5
     assert [line["row"] for line in lines] == [1, 2, 3, 4, 5]
@@ -187,7 +187,7 @@ def test_solve_every_method_from_the_cli(capsys, case2, method):
 
 
 def test_output_never_carries_nan(capsys, monkeypatch):
-    import fabrikc.cli as cli
+    import fabrikc._commands as commands
 
     def broken(*args, **kwargs):
         class R:
@@ -199,7 +199,7 @@ def test_output_never_carries_nan(capsys, monkeypatch):
 
         return R()
 
-    monkeypatch.setattr(cli, "solve", broken)
+    monkeypatch.setattr(commands, "solve", broken)
     code = main(["solve", CASE1, "--target", "1", "2", "3"])
     captured = capsys.readouterr()
     assert code == 2 and captured.out == ""
@@ -222,6 +222,6 @@ def test_solve_targets_progress_bar_on_a_terminal(monkeypatch, capsys, case1, tm
     monkeypatch.setattr(sys, "stderr", terminal)
     assert main(["solve", CASE1, "--targets", str(path)]) == 0
     assert len(capsys.readouterr().out.splitlines()) == 3
-    bar = terminal.getvalue()
-    assert bar.endswith("\n") and "\r" in bar
-    assert bar.rstrip("\n").split("\r")[-1] == f"fabrikc: [{'#' * 30}] 3/3 targets"
+    bar, summary = terminal.getvalue().rsplit("\n", 2)[:2]
+    assert "\r" in bar and summary == "fabrikc: 3 rows, 3 converged"
+    assert bar.split("\r")[-1] == f"fabrikc: [{'#' * 30}] 3/3 targets"

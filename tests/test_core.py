@@ -61,8 +61,8 @@ def _read_snapshot(trace, row, m):
 
 
 @njit
-def _write_info(info, kinfo):
-    layout.write_info(info, kinfo)
+def _write_info(info, kinfo, unreachable):
+    layout.write_info(info, kinfo, unreachable)
 
 
 @njit
@@ -254,12 +254,12 @@ def test_trace_snapshot_round_trip(m):
 def test_info_and_output_round_trip():
     out = np.zeros(layout.output_size(2, history=4))
     info, cfg, hist = layout.split_output(out, 2)
-    _write_info(info, KernelInfo(17, 2, 9, 5))
-    assert (out[Info.ITER], out[Info.RESTARTS], out[Info.POLISH], out[Info.NHIST]) == (17, 2, 9, 5)
+    _write_info(info, KernelInfo(17, 2, 9, 5, 3, 0), 2)
+    assert (out[Info.ITER], out[Info.RESTARTS], out[Info.POLISH], out[Info.NHIST], out[Info.NTRACE], out[Info.UNREACHABLE]) == (17, 2, 9, 5, 3, 2)
     cfg[1, 2] = 3.5
     hist[3] = 1.25
     assert layout.output_configuration(out, 2)[1, 2] == 3.5 and layout.output_history(out, 2)[3] == 1.25
-    assert out.shape == (layout.N_INFO + 6 + 4,) and layout.N_INFO == Info.TIP_DIR + 3
+    assert out.shape == (layout.N_INFO + 6 + 4,) and layout.N_INFO == max(Info) + 1
 
 
 def test_params_round_trip():

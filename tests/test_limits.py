@@ -129,9 +129,10 @@ def _random_family_robot(rng):
 
 @pytest.mark.perf_regression
 def test_regression_straight_middle_segment_stall(case1):
-    # The plain paper method stalls here with the middle segment (almost) exactly straight.
-    positions, directions = fabrikc.random_targets(case1, 30, np.random.default_rng(5))
-    p, z = positions[29], directions[29]
+    # The plain paper method stalls here with the middle segment (almost) exactly straight
+    # (a random reachable target found once; written out so the sampler's stream may change).
+    p = np.array([-79.19123257886272, -17.650301189025477, 81.28064673934863])
+    z = np.array([-0.8824414664892397, 0.005398939435091482, 0.47039123043834064])
     paper = fabrikc.solve(case1, p, z, method="paper", max_iter=300)
     assert not paper.converged and paper.position_error > 0.1
     assert paper.configuration.theta[1] < 1e-4

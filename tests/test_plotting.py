@@ -100,7 +100,7 @@ def test_cli_plot_many_targets(tmp_path, capsys):
     out = tmp_path / "inspection.png"
     code = main(["plot", CASE2, "--targets", str(EXAMPLES / "case2_inspection.csv"), "--out", str(out)])
     obj = json.loads(capsys.readouterr().out)
-    assert code == 0 and obj == {"out": str(out), "targets": 49, "converged": 49}
+    assert code == 0 and obj == {"out": str(out), "targets": 49, "converged": 49, "units": "mm"}
     with Image.open(out) as im:
         assert im.format == "PNG" and im.size == (900, 800)
 
@@ -121,13 +121,99 @@ def test_history_plot_api(case1):
     fig = Figure()
     axes = [fig.add_subplot(4, 1, i + 1) for i in range(4)]
     plotting.draw_history(axes, rec)
+    # every iteration is drawn, the Gauss-Newton steps too: iterations + 1 points, the last the answer
     err_line = axes[0].get_lines()[0]
     np.testing.assert_allclose(err_line.get_ydata(), rec.result.history)
+    assert len(rec.snapshots) // 2 < rec.result.iterations  # some iterations were not reaching ones
+    assert list(err_line.get_xdata()) == list(range(rec.result.iterations + 1))
     theta_lines = axes[1].get_lines()
     assert len(theta_lines) == 3
-    assert theta_lines[0].get_ydata()[-1] == pytest.approx(math.degrees(rec.result.configuration.theta[0]))
-    # the returned solution is drawn at its iteration count, after the Gauss–Newton steps
-    returned = axes[0].get_lines()[1]
-    assert rec.result.iterations > len(rec.result.history) - 1
-    assert list(returned.get_xdata()) == [len(rec.result.history) - 1, rec.result.iterations]
     assert theta_lines[0].get_xdata()[-1] == rec.result.iterations
+    assert theta_lines[0].get_ydata()[-1] == pytest.approx(math.degrees(rec.result.configuration.theta[0]))
+    np.testing.assert_allclose(theta_lines[1].get_ydata(), np.degrees(rec.steps[:, 1, 0]))
+
+
+def test_plot_into_a_missing_folder_is_one_line(tmp_path, capsys):
+    out = tmp_path / "nope" / "case1.png"
+    code = main(["plot", CASE1, "--target", *TARGET, "--out", str(out)])
+    err = capsys.readouterr().err.splitlines()
+    assert code == 2 and err == [f"fabrikc: {out}: --out: no such folder: {out.parent}"]
+
+
+def test_plot_titles_say_converged_and_the_error(case1, tmp_path, capsys):
+    pytest.importorskip("plotly")
+    out = tmp_path / "case1.html"
+    assert main(["plot", CASE1, "--target", *TARGET, "--direction", *DIRECTION, "--out", str(out)]) == 0
+    capsys.readouterr()
+    text = out.read_text()
+    rec = fabrikc.trace(case1, [float(v) for v in TARGET], [float(v) for v in DIRECTION])
+    assert plotting.result_title(case1, rec.result) in text and "converged, error" in text
+    assert '"width":1200' in text and '"height":900' in text and "x (mm)" in text
+
+
+def test_plot_many_has_a_legend(tmp_path, case2):
+    results = [fabrikc.solve(case2, p, z) for p, z in zip(*fabrikc.random_targets(case2, 3, np.random.default_rng(5)))]
+    targets = [(r.tip_position, r.tip_direction) for r in results]
+    out = tmp_path / "many.png"
+    fig = plotting.plot_many(case2, results, targets, out)
+    assert out.stat().st_size > 10_000
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels == ["continuum", "rigid", "prismatic", "target", "solution (faint: not converged)"]
+
+
+def _chromium() -> str | None:
+    import shutil
+
+    return next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
+
+
+def _screenshot(browser: str, page, png, size) -> None:
+    """A headless Chromium screenshot of a local page (software WebGL, no network); Chromium
+    now and then hangs at exit on a loaded machine, so a bounded wait and a second try."""
+    import subprocess
+    import tempfile
+
+    for _ in range(3):
+        with tempfile.TemporaryDirectory() as profile:
+            cmd = [browser, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+                   "--enable-unsafe-swiftshader", f"--user-data-dir={profile}", "--no-first-run", "--disable-extensions",
+                   "--disable-background-networking", "--disable-component-update", "--disable-sync", "--disable-quic", "--hide-scrollbars", f"--window-size={size[0]},{size[1]}",
+                   "--virtual-time-budget=5000", f"--screenshot={png}", page.as_uri()]
+            try:
+                subprocess.run(cmd, capture_output=True, timeout=90, check=False)
+            except subprocess.TimeoutExpired:
+                continue
+        if png.is_file() and png.stat().st_size > 0:
+            return
+    pytest.fail(f"{browser} wrote no screenshot of {page} in three tries")
+
+
+def test_html_view_frames_the_robot_and_its_labels(tmp_path, capsys):
+    pytest.importorskip("plotly")
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("needs headless Chromium (apt-get install chromium; .ci/run installs it)")
+    page, png = tmp_path / "case1.html", tmp_path / "case1.png"
+    code = main(["plot", CASE1, "--target", *TARGET, "--direction", *DIRECTION, "--out", str(page)])
+    capsys.readouterr()
+    assert code == 0 and "case1: converged, error 0.0008 mm" in page.read_text()
+    _screenshot(browser, page, png, plotting.HTML_SIZE)
+    with Image.open(png) as im:
+        assert im.size == plotting.HTML_SIZE
+        rgb = np.asarray(im.convert("RGB")).astype(int)
+    h, w = rgb.shape[:2]
+
+    def near(color, tol):
+        return np.abs(rgb - np.array(color)).sum(axis=2) < tol
+
+    pane = near((0xE5, 0xEC, 0xF6), 6)  # plotly's 3D axis panes
+    ys, xs = np.nonzero(pane)
+    assert pane.sum() > 0.1 * h * w, "the axes fill a good part of the view"
+    assert xs.min() > 10 and ys.min() > 10 and xs.max() < w - 10 and ys.max() < h - 10, "the axes are inside the view"
+    text = near((42, 63, 95), 30)  # plotly's text colour: title, tick labels, axis titles, legend
+    ys, xs = np.nonzero(text)
+    assert ys.min() < 50, "the title is drawn"
+    assert not text[:3].any() and not text[-3:].any() and not text[:, :3].any() and not text[:, -3:].any(), "no label cut by the edge"
+    robot = near((0x1F, 0x77, 0xB4), 40)[:, : int(0.85 * w)]  # the continuum segments' colour, left of the legend
+    assert robot.sum() > 300
+    assert near((220, 20, 60), 60).sum() > 10, "the target is drawn"

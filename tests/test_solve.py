@@ -98,6 +98,24 @@ def test_paper_case1_twelve_iterations_class(case1):
     assert len(result.history) == result.iterations + 1
 
 
+def test_the_history_holds_every_iteration(case1, case2):
+    # reaching iterations, Gauss-Newton steps and escape iterations alike: iterations + 1 values,
+    # the first the start's error, the last the returned configuration's (checked by its FK)
+    rng = np.random.default_rng(77)
+    for robot in (case1, case2):
+        for method in ("fabrikc", "paper", "dls", "jacobian"):
+            p, z = fabrikc.random_targets(robot, 1, rng)
+            result = fabrikc.solve(robot, p[0], z[0], method=method, history=True, max_iter=300)
+            assert len(result.history) == result.iterations + 1
+            assert result.history[-1] == pytest.approx(result.position_error, rel=1e-9, abs=1e-12)
+            rec = fabrikc.trace(robot, p[0], z[0], max_iter=300) if method in ("fabrikc", "paper") else None
+            if rec is not None:
+                assert rec.steps.shape == (rec.result.iterations + 1, robot.n_segments, 3)
+                np.testing.assert_allclose(rec.steps[-1], rec.result.configuration.as_array(), atol=1e-12)
+                for cfg, err in zip(rec.steps, rec.result.history):  # each step's error is its configuration's
+                    assert np.linalg.norm(_fk_tip(robot, cfg)[0] - p[0]) == pytest.approx(err, rel=1e-6, abs=1e-9)
+
+
 def test_initial_configuration_is_used(case1):
     cfg = np.array([[0.5, 0.3, 50], [0.8, -1.2, 40], [0.6, 2.0, 30]])
     p, z = _fk_tip(case1, cfg)
@@ -109,7 +127,7 @@ def test_initial_configuration_is_used(case1):
 @pytest.mark.perf_regression
 def test_a_bent_start_near_the_target_is_finished_by_gauss_newton_at_once(case1, case2, rng):
     # In a control loop the start is the previous solution: no reaching iteration is
-    # spent on it (the history holds the start's error only), two or three steps finish it.
+    # spent on it (the trace holds the start's chain only), two or three steps finish it.
     for robot in (case1, case2):
         for _ in range(25):
             solution = fabrikc.random_configuration(robot, rng)
@@ -121,8 +139,8 @@ def test_a_bent_start_near_the_target_is_finished_by_gauss_newton_at_once(case1,
                 result = fabrikc.solve(robot, p, d, initial=start, history=True)
                 _check_solution(robot, result, p, d)
                 assert result.converged
-                assert len(result.history) == 1
-                assert 1 <= result.iterations <= 3
+                assert 1 <= result.iterations <= 3 and len(result.history) == result.iterations + 1
+                assert [s.phase for s in fabrikc.trace(robot, p, d, initial=start).snapshots] == ["start"]
 
 
 def test_a_straight_start_near_the_target_reaches_first(case1):

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from ._batch import solve_batch
     from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, DIRECTION_TOL, Method
     from ._results import BatchResult, ForwardResult, SolveResult, UnreachableTarget
-    from ._sampling import random_configuration, random_targets
+    from ._sampling import random_configuration, random_configurations, random_targets
     from ._solver import forward, solve
     from ._trace import ChainSnapshot, Trace, trace
 
@@ -38,6 +38,7 @@ _LAZY = {
     "Trace": "._trace",
     "ChainSnapshot": "._trace",
     "random_configuration": "._sampling",
+    "random_configurations": "._sampling",
     "random_targets": "._sampling",
     "SolveResult": "._results",
     "BatchResult": "._results",
@@ -72,6 +73,7 @@ __all__ = [
     "load_configuration",
     "load_robot",
     "random_configuration",
+    "random_configurations",
     "random_targets",
     "robot_from_dict",
     "solve",

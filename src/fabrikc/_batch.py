@@ -13,7 +13,7 @@ from ._core.entry import solve_many
 from ._core.layout import N_INFO, Info, pack_params
 from ._errors import InputError
 from ._model import Robot
-from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, Method, check_options, is_converged
+from ._options import DEFAULT_MAX_ITER, Method, check_options, is_converged
 from ._results import BatchResult
 from ._solver import initial_array
 
@@ -36,7 +36,7 @@ def solve_batch(
     directions: npt.ArrayLike | None = None,
     *,
     initial: Any = None,
-    tol: float = DEFAULT_TOL,
+    tol: float | None = None,
     max_iter: int = DEFAULT_MAX_ITER,
     method: Method = "fabrikc",
 ) -> BatchResult:
@@ -55,7 +55,8 @@ def solve_batch(
     :func:`~fabrikc.solve`'s on that row up to floating-point rounding (the parallel
     kernel is compiled separately). Rows are numbered from 0 in errors.
     """
-    tol, max_iter, method, code = check_options(tol, max_iter, method)
+    arrays = arrays_of(robot)
+    tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
     pos = _rows3(positions, "positions")
     n_targets = pos.shape[0]
     targets = np.zeros((n_targets, 6))
@@ -76,11 +77,11 @@ def solve_batch(
     info = np.empty((n_targets, N_INFO))
     if n_targets:
         with compile_notice("batch solver"):
-            solve_many(arrays_of(robot).blob, targets, init, params, cfg, info)
-    return batch_result(robot, cfg, info, tol, method)
+            solve_many(arrays.blob, targets, init, params, cfg, info)
+    return batch_result(robot, cfg, info, tol, method, has_dir)
 
 
-def batch_result(robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, method: str) -> BatchResult:
+def batch_result(robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, method: str, has_direction: bool) -> BatchResult:
     """The BatchResult of the kernels' configurations (N, n, 3) and infos (N, N_INFO)."""
     pos_err = info[:, Info.POS_ERR].copy()
     dir_err = info[:, Info.DIR_ERR].copy()
@@ -95,7 +96,8 @@ def batch_result(robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, me
         "configurations": cfg,
         "tip_positions": info[:, Info.TIP : Info.TIP + 3].copy(),
         "tip_directions": info[:, Info.TIP_DIR : Info.TIP_DIR + 3].copy(),
+        "unreachable": info[:, Info.UNREACHABLE].astype(np.int8),
     }
     for arr in arrays.values():
         arr.setflags(write=False)  # a result, read-only like SolveResult's
-    return BatchResult(robot=robot, method=method, **arrays)
+    return BatchResult(robot=robot, method=method, has_direction=has_direction, **arrays)

@@ -14,6 +14,7 @@ import numpy as np
 from ._core.geometry import LINK_CAP
 from ._core.layout import Kind, output_size, pack_blob
 from ._model import Robot, SegmentType
+from ._options import default_tol
 
 __all__ = ["RobotArrays", "arrays_of", "KIND_OF"]
 
@@ -30,6 +31,7 @@ class RobotArrays(NamedTuple):
     straight: np.ndarray  # (n, 3): the straight start [θ, δ, L] (Robot.straight)
     m: int  # continuum segments
     out_size: int  # a solve's output array without a history (layout.output_size)
+    default_tol: float  # 1e-3 mm in the robot's units (_options.default_tol)
 
 
 def arrays_of(robot: Robot) -> RobotArrays:
@@ -54,5 +56,5 @@ def _build(robot: Robot) -> RobotArrays:
     for arr in (table, base, blob):
         arr.setflags(write=False)
     m = sum(1 for s in robot.segments if s.type is SegmentType.CONTINUUM)
-    return RobotArrays(blob, table, base, straight, m, output_size(robot.n_segments))
+    return RobotArrays(blob, table, base, straight, m, output_size(robot.n_segments), default_tol(robot.mm_per_unit))
 

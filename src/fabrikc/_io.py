@@ -1,39 +1,51 @@
 """Reading robot files (TOML), configuration files (JSON) and target files (CSV).
 
-Every failure raises :class:`RobotError` or :class:`InputError` with a one-line
-message naming the file and the field or row.
+Every failure raises :class:`RobotError` or :class:`InputError` with a one-line message
+naming the file and the field or row; an unknown key is an error that names the nearest
+valid one. ``-`` for a path reads standard input.
 """
 
 from __future__ import annotations
 
-import csv
 import json
-import math
 import os
+import sys
 import tomllib
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._errors import InputError, RobotError
+from ._keys import check_keys
 from ._model import Configuration, Robot, Segment, SegmentType
 
-__all__ = ["load_robot", "robot_from_dict", "load_configuration", "iter_target_chunks", "TargetHeader"]
+__all__ = ["load_robot", "robot_from_dict", "load_configuration", "configuration_from_json", "read_text", "STDIN"]
+
+#: The path that means standard input.
+STDIN = "-"
 
 _TYPES = ", ".join(t.value for t in SegmentType)
+ROBOT_KEYS = ("name", "units", "base_position", "base_rotation", "segments")
+SEGMENT_KEYS = ("type", "length", "max_bend_deg")
+
+
+def read_text(path: str | os.PathLike[str], what: str, error: type[RobotError] | type[InputError]) -> str:
+    """The UTF-8 text of a file (standard input for ``-``), or the error naming it."""
+    source = str(path)
+    try:
+        data = sys.stdin.buffer.read() if source == STDIN else Path(path).read_bytes()
+        return data.decode("utf-8")
+    except OSError as exc:
+        raise error(f"cannot read {what}: {exc.strerror or exc}", source=source) from None
+    except UnicodeDecodeError:
+        raise error(f"{what} is not UTF-8 text", source=source) from None
 
 
 def load_robot(path: str | os.PathLike[str]) -> Robot:
-    """Read a robot file (TOML, the shape of ``examples/case1.toml``)."""
+    """Read a robot file (TOML, the shape of ``examples/case1.toml``); ``-`` reads standard input."""
     source = str(path)
-    try:
-        text = Path(path).read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise RobotError(f"cannot read robot file: {exc.strerror or exc}", source=source) from None
-    except UnicodeDecodeError:
-        raise RobotError("robot file is not UTF-8 text", source=source) from None
+    text = read_text(path, "robot file", RobotError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -43,157 +55,104 @@ def load_robot(path: str | os.PathLike[str]) -> Robot:
 
 def robot_from_dict(data: dict[str, Any], *, source: str | None = None) -> Robot:
     """Build a robot from the parsed contents of a robot file."""
+    check_keys(data, ROBOT_KEYS, None, RobotError, source)
     segs = data.get("segments")
     if segs is None or (isinstance(segs, list) and not segs):
         raise RobotError("robot has no segments", source=source, field="segments")
     if not isinstance(segs, list):
         raise RobotError("must be an array of tables ([[segments]])", source=source, field="segments")
-    segments = []
-    for i, item in enumerate(segs):
-        where = f"segments[{i}]"
-        if not isinstance(item, dict):
-            raise RobotError("must be a table", source=source, field=where)
-        kind = item.get("type")
-        if kind is None:
-            raise RobotError(f"missing type (one of {_TYPES})", source=source, field=f"{where}.type")
-        try:
-            stype = SegmentType(kind)
-        except ValueError:
-            raise RobotError(
-                f"unknown segment type {kind!r} (one of {_TYPES})", source=source, field=f"{where}.type"
-            ) from None
-        if "length" not in item:
-            raise RobotError("missing length", source=source, field=f"{where}.length")
-        length = item["length"]
-        if isinstance(length, list):
-            if len(length) != 2:
-                raise RobotError(
-                    f"length range must be [min, max], got {length!r}", source=source, field=f"{where}.length"
-                )
-            lo, hi = length
-        else:
-            lo = hi = length
-        try:  # the segment rules live in Segment; here they get the file and the field
-            segments.append(Segment(stype, lo, hi, item.get("max_bend_deg")))
-        except RobotError as exc:
-            raise RobotError(exc.reason, source=source, field=f"{where}.{exc.field}") from None
-    kwargs: dict[str, Any] = {}
-    for key in ("base_position", "base_rotation"):
-        if key in data:
-            kwargs[key] = data[key]
-    name = data.get("name", "")
-    units = data.get("units", "mm")
-    if not isinstance(name, str):
-        raise RobotError("must be a string", source=source, field="name")
-    if not isinstance(units, str):
-        raise RobotError("must be a string", source=source, field="units")
+    segments = [_segment(item, f"segments[{i}]", source) for i, item in enumerate(segs)]
+    kwargs: dict[str, Any] = {key: data[key] for key in ("base_position", "base_rotation", "name", "units") if key in data}
+    for key in ("name", "units"):
+        if key in kwargs and not isinstance(kwargs[key], str):
+            raise RobotError("must be a string", source=source, field=key)
     try:
-        return Robot(tuple(segments), name=name, units=units, **kwargs)
+        return Robot(tuple(segments), **kwargs)
     except (RobotError, TypeError, ValueError) as exc:
         reason = getattr(exc, "reason", str(exc))
         raise RobotError(reason, source=source, field=getattr(exc, "field", None)) from None
 
 
-def load_configuration(robot: Robot, path: str | os.PathLike[str]) -> Configuration:
-    """Read a configuration JSON file: a ``configuration`` list, or an object holding one."""
-    source = str(path)
+def _segment(item: Any, where: str, source: str | None) -> Segment:
+    if not isinstance(item, dict):
+        raise RobotError("must be a table", source=source, field=where)
+    check_keys(item, SEGMENT_KEYS, where, RobotError, source)
+    kind = item.get("type")
+    if kind is None:
+        raise RobotError(f"missing type (one of {_TYPES})", source=source, field=f"{where}.type")
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"cannot read configuration file: {exc.strerror or exc}", source=source) from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"malformed JSON: {exc}", source=source) from None
-    if isinstance(data, dict) and "configuration" in data:
-        data = data["configuration"]
-    return Configuration.from_list(robot, data, source=source)
-
-
-class TargetHeader:
-    """The two accepted CSV headers."""
-
-    POSE = ("x", "y", "z", "dx", "dy", "dz")
-    POSITION = ("x", "y", "z")
-
-
-def _parse_row(row: list[str], header: tuple[str, ...], rowno: int, source: str) -> list[float]:
-    if len(row) != len(header):
-        raise InputError(
-            f"expected {len(header)} columns ({','.join(header)}), got {len(row)}", source=source, location=f"row {rowno}"
-        )
-    try:  # fast path: every cell a finite number and the direction non-zero
-        values = [float(cell) for cell in row]
+        stype = SegmentType(kind)
     except ValueError:
-        values = []
-    if values and all(map(math.isfinite, values)):
-        if len(values) == 3 or math.sqrt(values[3] ** 2 + values[4] ** 2 + values[5] ** 2) > 1e-12:
-            return values
-    values = []  # the slow path names the first bad cell
-    for name, cell in zip(header, row):
-        try:
-            v = float(cell)
-        except ValueError:
-            raise InputError(f"column {name}: not a number: {cell.strip()!r}", source=source, location=f"row {rowno}") from None
-        if not math.isfinite(v):
-            raise InputError(f"column {name}: must be finite, got {cell.strip()}", source=source, location=f"row {rowno}")
-        values.append(v)
-    if len(header) == 6:
-        norm = math.sqrt(values[3] ** 2 + values[4] ** 2 + values[5] ** 2)
-        if not norm > 1e-12:
-            raise InputError("direction (dx, dy, dz) is zero", source=source, location=f"row {rowno}")
-    return values
+        raise RobotError(f"unknown segment type {kind!r} (one of {_TYPES})", source=source, field=f"{where}.type") from None
+    if "length" not in item:
+        raise RobotError("missing length", source=source, field=f"{where}.length")
+    length = item["length"]
+    if isinstance(length, list):
+        if len(length) != 2:
+            raise RobotError(f"length range must be [min, max], got {length!r}", source=source, field=f"{where}.length")
+        lo, hi = length
+    else:
+        lo = hi = length
+    try:  # the segment rules live in Segment; here they get the file and the field
+        return Segment(stype, lo, hi, item.get("max_bend_deg"))
+    except RobotError as exc:
+        raise RobotError(exc.reason, source=source, field=f"{where}.{exc.field}") from None
 
 
-def iter_target_chunks(
-    path: str | os.PathLike[str], chunk_rows: int = 8192
-) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
-    """Yield (positions (k, 3), directions (k, 3) or None) chunks of a targets CSV.
+_FORMS = "a list of segment objects, a list of [theta, delta, length] rows, or an object holding a 'configuration'"
 
-    The header is ``x,y,z,dx,dy,dz`` (pose targets) or ``x,y,z`` (position only).
-    Bad rows raise :class:`InputError` naming the row (1-based, header excluded)
-    when the chunk holding them is read: validate the whole file with
-    :func:`count_targets` first to fail before any output.
-    """
+#: The keys of a solution object (``fabrikc solve``'s JSON), whose configuration a file may hold.
+SOLUTION_KEYS = ("converged", "reason", "iterations", "position_error", "direction_error", "within_limits", "restarts",
+                 "method", "units", "angle_units", "configuration", "tip", "history", "row", "violations", "frames")
+
+
+def configuration_from_json(robot: Robot, data: Any, *, source: str | None = None) -> Configuration:
+    """A configuration from parsed JSON: the ``configuration`` list (one object per segment),
+    the array form ``[[theta, delta, length], ...]`` (``Configuration.as_array``), or an
+    object holding a ``configuration`` (a solution object)."""
+    degrees = False
+    if isinstance(data, dict):
+        if "configuration" not in data:
+            raise InputError(f"configuration must be {_FORMS}", source=source)
+        check_keys(data, SOLUTION_KEYS, None, InputError, source)
+        units = data.get("angle_units", "rad")
+        if units not in ("rad", "deg"):
+            raise InputError(f"angle_units must be 'rad' or 'deg', got {units!r}", source=source, location="angle_units")
+        degrees = units == "deg"
+        data = data["configuration"]
+    if isinstance(data, list) and data and all(isinstance(row, list) for row in data):
+        cfg = _from_rows(robot, data, source)
+    else:
+        cfg = Configuration.from_list(robot, data, source=source)
+    if degrees:  # a solution written with --degrees
+        return Configuration(robot, np.radians(cfg.theta), np.radians(cfg.delta), cfg.length)
+    return cfg
+
+
+def _from_rows(robot: Robot, rows: list[list[Any]], source: str | None) -> Configuration:
+    if len(rows) != robot.n_segments:
+        raise InputError(f"configuration has {len(rows)} rows but the robot has {robot.n_segments} segments", source=source)
+    items = []
+    for i, (row, seg) in enumerate(zip(rows, robot.segments)):
+        if len(row) != 3:
+            raise InputError(f"must be [theta, delta, length], got {len(row)} values", source=source, location=f"configuration[{i}]")
+        theta, delta, length = row
+        item = {"type": seg.type.value, "length": length}
+        if seg.type is SegmentType.CONTINUUM:
+            item.update(theta=theta, delta=delta)
+        elif theta not in (0, 0.0) or delta not in (0, 0.0):
+            raise InputError(f"a {seg.type.value} segment does not bend", source=source, location=f"configuration[{i}]")
+        items.append(item)
+    return Configuration.from_list(robot, items, source=source)
+
+
+def load_configuration(robot: Robot, path: str | os.PathLike[str]) -> Configuration:
+    """Read a configuration JSON file (any form of :func:`configuration_from_json`); ``-`` reads standard input."""
     source = str(path)
+    text = read_text(path, "configuration file", InputError)
     try:
-        handle = open(path, newline="", encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read targets file: {exc.strerror or exc}", source=source) from None
-    with handle:
-        reader = csv.reader(handle)
-        try:
-            first = next(reader, None)
-        except (csv.Error, UnicodeDecodeError) as exc:
-            raise InputError(f"unreadable CSV: {exc}", source=source, location="header") from None
-        if first is None:
-            raise InputError("empty file (expected header x,y,z,dx,dy,dz)", source=source)
-        header = tuple(c.strip().lower() for c in first)
-        if header not in (TargetHeader.POSE, TargetHeader.POSITION):
-            raise InputError(
-                f"header must be x,y,z,dx,dy,dz or x,y,z, got {','.join(first)}", source=source, location="header"
-            )
-        has_dir = len(header) == 6
-        buf: list[list[float]] = []
-        rowno = 0
-        try:
-            for row in reader:
-                if not row or all(not c.strip() for c in row):
-                    continue  # blank lines carry no target
-                rowno += 1
-                buf.append(_parse_row(row, header, rowno, source))
-                if len(buf) >= chunk_rows:
-                    yield _chunk(buf, has_dir)
-                    buf = []
-        except (csv.Error, UnicodeDecodeError) as exc:
-            raise InputError(f"unreadable CSV: {exc}", source=source, location=f"row {rowno + 1}") from None
-        if buf:
-            yield _chunk(buf, has_dir)
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"malformed JSON: {exc}", source=source) from None
+    return configuration_from_json(robot, data, source=source)
 
-
-def _chunk(buf: list[list[float]], has_dir: bool) -> tuple[np.ndarray, np.ndarray | None]:
-    arr = np.array(buf, dtype=float)
-    return arr[:, :3], (arr[:, 3:] if has_dir else None)
-
-
-def count_targets(path: str | os.PathLike[str]) -> int:
-    """Validate a whole targets CSV (bounded memory); return its number of rows."""
-    return sum(pos.shape[0] for pos, _ in iter_target_chunks(path))

@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import InputError, RobotError
+from ._keys import check_keys
 
 __all__ = [
     "SegmentType",
@@ -25,6 +26,8 @@ __all__ = [
     "Robot",
     "Configuration",
     "DEFAULT_MAX_BEND_DEG",
+    "UNITS",
+    "MM_PER_UNIT",
 ]
 
 #: Bending limit used for a continuum segment whose file gives no ``max_bend_deg``.
@@ -34,6 +37,11 @@ DEFAULT_MAX_BEND_DEG = 160.0
 
 # The default solver never bends a segment beyond 179° (the virtual link's cap); a 180° limit
 # means "no limit".
+
+
+#: The length units a robot may be written in, and how many millimetres each is.
+MM_PER_UNIT = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
+UNITS = tuple(MM_PER_UNIT)
 
 
 class SegmentType(str, Enum):
@@ -153,7 +161,8 @@ class Robot:
     Attributes:
         segments: Segments from the base (index 0) to the tip.
         name: Informational name.
-        units: Informational length unit; every length is in these units.
+        units: The length unit of every length of the robot, its targets and its tolerances:
+            one of :data:`UNITS` (mm, cm, m, in).
         base_position: Base frame origin in world coordinates, shape (3,).
         base_rotation: Base frame axes as columns in world coordinates, shape (3, 3).
     """
@@ -178,12 +187,19 @@ class Robot:
         if pos.shape != (3,) or not np.all(np.isfinite(pos)):
             raise RobotError("base_position must be 3 finite numbers", field="base_position")
         rot = _as_rotation(self.base_rotation)
+        if self.units not in MM_PER_UNIT:
+            raise RobotError(f"unknown units {self.units!r} (one of {', '.join(UNITS)})", field="units")
         object.__setattr__(self, "base_position", tuple(float(v) for v in pos))
         object.__setattr__(self, "base_rotation", tuple(tuple(float(v) for v in row) for row in rot))
 
     @property
     def n_segments(self) -> int:
         return len(self.segments)
+
+    @property
+    def mm_per_unit(self) -> float:
+        """How many millimetres one of the robot's length units is."""
+        return MM_PER_UNIT[self.units]
 
     @property
     def reach(self) -> float:
@@ -270,7 +286,8 @@ class Configuration:
     def from_list(cls, robot: Robot, items: Any, *, source: str | None = None) -> "Configuration":
         """From the JSON ``configuration`` list: one object per segment, in order."""
         if not isinstance(items, list):
-            raise InputError("configuration must be a list of segment objects", source=source)
+            raise InputError("configuration must be a list of segment objects, a list of [theta, delta, length] rows, "
+                             "or an object holding a 'configuration'", source=source)
         if len(items) != robot.n_segments:
             raise InputError(
                 f"configuration has {len(items)} entries but the robot has {robot.n_segments} segments",
@@ -291,6 +308,7 @@ class Configuration:
                     location=f"{where}.type",
                 )
             keys = ("length", "theta", "delta") if seg.type is SegmentType.CONTINUUM else ("length",)
+            check_keys(item, ("type", "length", "theta", "delta"), where, InputError, source)
             values = {}
             for key in keys:
                 if key not in item and key == "length" and seg.fixed_length:
@@ -310,12 +328,13 @@ class Configuration:
                         f"a {seg.type.value} segment does not bend", source=source, location=f"{where}.{key}"
                     )
             lo, hi = seg.length_min, seg.length_max
-            tol = 1e-9 * max(1.0, hi)
-            if not (lo - tol <= values["length"] <= hi + tol):
-                raise InputError(
-                    f"length {values['length']:g} outside [{lo:g}, {hi:g}]", source=source, location=f"{where}.length"
-                )
-            length[i] = min(max(values["length"], lo), hi)
+            if seg.fixed_length:  # a fixed length is part of the robot, not of the configuration
+                if abs(values["length"] - lo) > 1e-9 * max(1.0, hi):
+                    raise InputError(f"length {values['length']:g} outside [{lo:g}, {hi:g}]", source=source, location=f"{where}.length")
+                values["length"] = lo
+            elif values["length"] < 0.0:  # a variable one may lie outside its range (see violations())
+                raise InputError(f"length must be >= 0, got {values['length']:g}", source=source, location=f"{where}.length")
+            length[i] = values["length"]
             theta[i] = values.get("theta", 0.0)
             delta[i] = values.get("delta", 0.0)
         return cls(robot, theta, delta, length)
@@ -336,10 +355,14 @@ class Configuration:
 
     def within_limits(self, *, atol: float = 1e-9) -> bool:
         """True when every θ is in [0, max_bend] and every length inside its range."""
-        segs = self.robot.segments
-        bend = np.array([s.max_bend for s in segs])
-        lo = np.array([s.length_min for s in segs])
-        hi = np.array([s.length_max for s in segs])
-        ok_theta = np.all((self.theta >= -atol) & (self.theta <= bend + atol))
-        ok_len = np.all((self.length >= lo - atol) & (self.length <= hi + atol))
-        return bool(ok_theta and ok_len)
+        return not self.violations(atol=atol)
+
+    def violations(self, *, atol: float = 1e-9) -> list[str]:
+        """The limits this configuration is outside of, one line each (empty when within all)."""
+        out = []
+        for i, (seg, th, ln) in enumerate(zip(self.robot.segments, self._rows[:, 0].tolist(), self._rows[:, 2].tolist())):
+            if seg.max_bend_deg is not None and not -atol <= th <= seg.max_bend + atol:
+                out.append(f"segment {i}: theta {math.degrees(th):.6g}° outside [0, {seg.max_bend_deg:g}°] (max_bend_deg)")
+            if not seg.length_min - atol <= ln <= seg.length_max + atol:
+                out.append(f"segment {i}: length {ln:.6g} outside [{seg.length_min:g}, {seg.length_max:g}]")
+        return out

@@ -12,7 +12,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from ._core.layout import MethodCode
+from ._core.layout import DIRECTION_TOL, MethodCode
 from ._errors import InputError
 
 __all__ = [
@@ -21,6 +21,7 @@ __all__ = [
     "DEFAULT_TOL",
     "DEFAULT_MAX_ITER",
     "DIRECTION_TOL",
+    "default_tol",
     "SolveOptions",
     "check_options",
     "is_converged",
@@ -37,12 +38,16 @@ METHODS: tuple[str, ...] = get_args(Method)
 
 _CODE = {name: int(MethodCode[name.upper()]) for name in METHODS}
 
-#: Position tolerance ε, robot units.
+#: The default position tolerance ε: 1e-3 mm, applied in the robot's units (a robot in metres
+#: gets 1e-6). An explicit ``tol`` is in the robot's units.
 DEFAULT_TOL = 1e-3
 #: Iteration bound: reaching iterations, Gauss–Newton steps and escape iterations, over all restarts.
 DEFAULT_MAX_ITER = 1000
-#: A solution's tip direction must be within this angle (radians) of the target's.
-DIRECTION_TOL = 1e-6
+
+
+def default_tol(mm_per_unit: float) -> float:
+    """The default tolerance (:data:`DEFAULT_TOL` millimetres) in units of ``mm_per_unit`` mm."""
+    return DEFAULT_TOL / mm_per_unit
 
 
 #: Checked options of a solve: (tol, max_iter, method, code), code the method's
@@ -50,9 +55,12 @@ DIRECTION_TOL = 1e-6
 SolveOptions = tuple[float, int, Method, int]
 
 
-def check_options(tol: Any, max_iter: Any, method: Any) -> SolveOptions:
-    """The options, checked, with one-line errors naming the option."""
+def check_options(tol: Any, max_iter: Any, method: Any, default: float) -> SolveOptions:
+    """The options, checked, with one-line errors naming the option; ``tol=None`` is ``default``
+    (:func:`default_tol` of the robot's units)."""
     code = _CODE.get(method) if isinstance(method, str) else None
+    if tol is None:
+        tol = default
     if type(tol) is float and type(max_iter) is int and 0.0 < tol < math.inf and max_iter >= 0 and code is not None:
         return tol, max_iter, method, code  # the common case, checked cheaply
     if isinstance(tol, bool) or not isinstance(tol, (int, float, np.integer, np.floating)) or not (math.isfinite(tol) and tol > 0):

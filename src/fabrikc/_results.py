@@ -8,12 +8,12 @@ from typing import Any, cast
 
 import numpy as np
 
-from ._core.layout import Info, output_configuration, output_history
+from ._core.layout import UNREACHABLE_REASONS, Info, Unreachable, output_configuration, output_history
 from ._errors import FabrikcError
 from ._model import Configuration, Robot
 from ._options import is_converged
 
-__all__ = ["ForwardResult", "SolveResult", "BatchResult", "UnreachableTarget", "solution_object"]
+__all__ = ["ForwardResult", "SolveResult", "BatchResult", "UnreachableTarget", "solution_object", "reason_of"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,26 +47,37 @@ def solution_object(
     converged: bool,
     iterations: int,
     position_error: float,
-    direction_error: float,
+    direction_error: float | None,
     within_limits: bool,
     restarts: int,
     method: str,
     configuration: Configuration,
     tip_position: np.ndarray,
     tip_direction: np.ndarray,
+    reason: str | None,
 ) -> dict[str, Any]:
-    """The CLI's JSON solution object (one place for its fields, single and batch)."""
+    """The CLI's JSON solution object (one place for its fields, single and batch).
+    ``direction_error`` is None (JSON null) for a target without a direction."""
     return {
         "converged": bool(converged),
+        "reason": reason,
         "iterations": int(iterations),
         "position_error": float(position_error),
-        "direction_error": float(direction_error),
+        "direction_error": None if direction_error is None else float(direction_error),
         "within_limits": bool(within_limits),
         "restarts": int(restarts),
         "method": method,
+        "units": configuration.robot.units,
+        "angle_units": "rad",
         "configuration": configuration.to_list(),
         "tip": {"position": tip_position.tolist(), "direction": tip_direction.tolist()},
     }
+
+
+def reason_of(converged: bool, unreachable: float) -> str | None:
+    """Why a solve did not converge: provably "beyond reach" or "outside the bending limits",
+    else "not converged"; None for one that did."""
+    return None if converged else UNREACHABLE_REASONS[Unreachable(int(unreachable))]
 
 
 class SolveResult:
@@ -84,19 +95,22 @@ class SolveResult:
             (at most ``max_iter``).
         position_error: |p_tip - p*| of ``configuration``, robot units.
         direction_error: Angle between tip and target directions, radians
-            (0.0 when the target has no direction).
+            (0.0 when the target has no direction; JSON null).
+        reason: None when converged; else why not ("beyond reach", "outside the bending
+            limits": both provable; "not converged").
         configuration: The returned configuration (the best one seen).
         tip_position, tip_direction: Tip pose of ``configuration``, shape (3,).
         within_limits: Whether every θ and length is inside its limits.
         restarts: Seeded restarts used (method ``"fabrikc"``).
         method: The method that produced it.
-        history: Position error before the first and after every reaching
-            iteration, when requested (``history=True``), else ``None``.
+        history: Position error at the start and after every iteration (reaching
+            iterations, Gauss–Newton steps, escape iterations: ``iterations + 1`` values),
+            when requested (``history=True``), else ``None``.
     """
 
-    __slots__ = ("_robot", "_out", "_tol", "_method", "_has_history")
+    __slots__ = ("_robot", "_out", "_tol", "_method", "_has_history", "_has_dir")
 
-    def __init__(self, robot: Robot, out: np.ndarray, tol: float, method: str, has_history: bool) -> None:
+    def __init__(self, robot: Robot, out: np.ndarray, tol: float, method: str, has_history: bool, has_dir: bool = True) -> None:
         # out: a solve's output array as the kernel wrote it (layout.split_output)
         out.setflags(write=False)
         self._robot = robot
@@ -104,11 +118,23 @@ class SolveResult:
         self._tol = tol
         self._method = method
         self._has_history = has_history
+        self._has_dir = has_dir
 
     @property
     def converged(self) -> bool:
         out = self._out
         return bool(is_converged(out[Info.POS_ERR], out[Info.DIR_ERR], out[Info.LIMITS_OK] != 0.0, self._tol))
+
+    @property
+    def reason(self) -> str | None:
+        """None when converged; else "beyond reach" or "outside the bending limits" (both
+        provable, and then answered at once) or "not converged"."""
+        return reason_of(self.converged, self._out[Info.UNREACHABLE])
+
+    @property
+    def tol(self) -> float:
+        """The position tolerance it was solved to, robot units."""
+        return self._tol
 
     @property
     def iterations(self) -> int:
@@ -162,8 +188,8 @@ class SolveResult:
     def to_dict(self) -> dict[str, Any]:
         """The JSON solution object of the CLI."""
         return solution_object(
-            self.converged, self.iterations, self.position_error, self.direction_error, self.within_limits,
-            self.restarts, self._method, self.configuration, self.tip_position, self.tip_direction,
+            self.converged, self.iterations, self.position_error, self.direction_error if self._has_dir else None,
+            self.within_limits, self.restarts, self._method, self.configuration, self.tip_position, self.tip_direction, self.reason,
         )
 
 
@@ -195,9 +221,26 @@ class BatchResult:
     tip_positions: np.ndarray
     tip_directions: np.ndarray
     method: str
+    unreachable: np.ndarray | None = None  # (N,) layout.Unreachable codes
+    has_direction: bool = True
 
     def __len__(self) -> int:
         return int(self.converged.shape[0])
+
+    def reason(self, i: int) -> str | None:
+        """As :attr:`SolveResult.reason`, for target ``i``."""
+        return reason_of(bool(self.converged[i]), 0 if self.unreachable is None else self.unreachable[i])
+
+    @property
+    def reasons(self) -> list[str | None]:
+        """:meth:`reason` of every target."""
+        return [self.reason(i) for i in range(len(self))]
+
+    def reason_counts(self) -> dict[str, int]:
+        """How many targets did not converge, by :meth:`reason` (the reasons that occur)."""
+        codes = np.zeros(len(self), dtype=np.int64) if self.unreachable is None else self.unreachable.astype(np.int64)
+        counts = np.bincount(codes[~self.converged], minlength=len(UNREACHABLE_REASONS))
+        return {UNREACHABLE_REASONS[Unreachable(code)]: int(k) for code, k in enumerate(counts) if k}
 
     def configuration(self, i: int) -> Configuration:
         """The configuration of target ``i``."""
@@ -209,8 +252,9 @@ class BatchResult:
     def to_dict(self, i: int) -> dict[str, Any]:
         """Target ``i`` as the CLI's JSON solution object."""
         return solution_object(
-            self.converged[i], self.iterations[i], self.position_error[i], self.direction_error[i], self.within_limits[i],
-            self.restarts[i], self.method, self.configuration(i), self.tip_positions[i], self.tip_directions[i],
+            self.converged[i], self.iterations[i], self.position_error[i], self.direction_error[i] if self.has_direction else None,
+            self.within_limits[i], self.restarts[i], self.method, self.configuration(i), self.tip_positions[i], self.tip_directions[i],
+            self.reason(i),
         )
 
 

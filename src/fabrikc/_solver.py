@@ -16,7 +16,7 @@ from ._core.geometry import forward_frames
 from ._core.layout import Fault, fault_message
 from ._errors import InputError
 from ._model import Configuration, Robot
-from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, Method, check_options
+from ._options import DEFAULT_MAX_ITER, Method, check_options
 from ._results import ForwardResult, SolveResult, UnreachableTarget
 
 __all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "raise_input_fault"]
@@ -87,6 +87,8 @@ def initial_array(robot: Robot, initial: Any, *, check_finite: bool = True) -> n
     """
     if initial is None:
         return arrays_of(robot).straight
+    if type(initial) is SolveResult:
+        initial = initial.configuration  # a previous result: its configuration
     if type(initial) is Configuration and initial.robot is robot:
         return initial._rows  # fast path (a control loop's previous result): already checked, read-only
     if type(initial) is np.ndarray and initial.dtype == np.float64 and initial.shape == (robot.n_segments, 3):
@@ -120,7 +122,7 @@ def solve(
     direction: npt.ArrayLike | None = None,
     *,
     initial: Configuration | Sequence[dict[str, Any]] | npt.ArrayLike | None = None,
-    tol: float = DEFAULT_TOL,
+    tol: float | None = None,
     max_iter: int = DEFAULT_MAX_ITER,
     method: Method = "fabrikc",
     history: bool = False,
@@ -133,13 +135,15 @@ def solve(
         position: Target tip position p*, shape (3,), robot units (world frame).
         direction: Target tip direction ẑ*, shape (3,), normalized here; ``None``
             leaves the tip direction free (position-only target).
-        initial: Start configuration (the robot's current pose). Default: straight,
+        initial: Start configuration (the robot's current pose; a previous
+            :class:`SolveResult` stands for its configuration). Default: straight,
             its variable lengths (feeds, extensible segments) at one common fraction
             of their ranges such that the straight robot is as long as the target is
             far from the base. A start with a segment bent by 0.1 rad or more and its
             tip within a tenth of the robot's reach of the target (in a control loop,
             the last solution) goes to the Gauss–Newton finish at once.
-        tol: Position tolerance ε, robot units (> 0).
+        tol: Position tolerance ε, robot units (> 0); default 1e-3 mm in the robot's units
+            (``DEFAULT_TOL``, ``Robot.units``).
         max_iter: Bound on all the work (k_max): reaching iterations, Gauss–Newton
             steps and the least-squares escape's iterations, over all restarts;
             ``iterations`` never exceeds it.
@@ -149,9 +153,9 @@ def solve(
         strict: Raise :class:`UnreachableTarget` instead of returning a
             non-converged result.
     """
-    tol, max_iter, method, code = check_options(tol, max_iter, method)
-    x, y, z, zx, zy, zz = target = target_floats(position, direction)
     arrays = arrays_of(robot)
+    tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
+    x, y, z, zx, zy, zz = target = target_floats(position, direction)
     init = arrays.straight if initial is None else initial_array(robot, initial, check_finite=False)
     out = np.empty(arrays.out_size + (max_iter + 1 if history else 0))
     has_dir = 0 if direction is None else 1
@@ -166,7 +170,7 @@ def solve(
         if fault == Fault.START_NOT_FINITE:
             as_configuration(robot, initial)  # raises, as for any configuration that is not finite
         raise_input_fault(fault, target)
-    result = SolveResult(robot, out, tol, method, history)
+    result = SolveResult(robot, out, tol, method, history, has_dir == 1)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)
     return result

@@ -14,7 +14,7 @@ from ._core.entry import snapshot_configurations, trace_one
 from ._core.layout import Info, pack_params, pack_snapshot, split_snapshot, trace_width
 from ._errors import InputError
 from ._model import Configuration, Robot
-from ._options import DEFAULT_TOL, Method, check_options
+from ._options import Method, check_options
 from ._results import SolveResult
 from ._solver import initial_array, raise_input_fault, target_floats
 
@@ -85,8 +85,11 @@ class Trace:
     Attributes:
         robot: The robot.
         result: The :class:`SolveResult` (verified as always).
-        snapshots: The chain at the start and after every phase, in order.
+        snapshots: The chain at the start and after every reaching phase, in order.
         target_position: (3,); target_direction: (3,) unit, or ``None``.
+        steps: The configuration at the start and after every iteration (reaching
+            iterations, Gauss–Newton steps, escape iterations), (iterations + 1, n, 3), as
+            ``result.history`` holds the error; rows ``[theta, delta, length]``.
     """
 
     robot: Robot
@@ -94,6 +97,7 @@ class Trace:
     snapshots: tuple[ChainSnapshot, ...]
     target_position: np.ndarray
     target_direction: np.ndarray | None
+    steps: np.ndarray | None = None  # (iterations + 1, n, 3): the configuration at the start and after every iteration
 
     def configurations(self) -> list[Configuration]:
         """The configuration at the start and after every backward phase (θ, δ by eqs. 6, 7, 13)."""
@@ -111,35 +115,38 @@ def trace(
     direction: npt.ArrayLike | None = None,
     *,
     initial: Any = None,
-    tol: float = DEFAULT_TOL,
+    tol: float | None = None,
     max_iter: int = 200,
     method: Method = "fabrikc",
 ) -> Trace:
     """Solve like :func:`solve` and record the joint chain after every reaching phase.
 
-    Only the reaching phases are recorded (the methods ``"fabrikc"`` and
-    ``"paper"``); a Gauss–Newton finish or a restart shows as the jump from the
-    last snapshot to ``result.configuration``.
+    The joint chain is recorded after every reaching phase (the methods ``"fabrikc"`` and
+    ``"paper"``: ``snapshots``), the configuration and the error after every iteration,
+    the Gauss–Newton and escape iterations included (``steps``, ``result.history``).
     """
-    tol, max_iter, method, code = check_options(tol, max_iter, method)
+    arrays = arrays_of(robot)
+    tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
     if method not in ("fabrikc", "paper"):
         raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
     values = np.array(target_floats(position, direction))
     params = pack_params(direction is not None, tol, max_iter, code, initial is None)
     init = initial_array(robot, initial)
-    arrays = arrays_of(robot)
     rows = np.zeros((2 * max_iter + 1, trace_width(arrays.m)))
     hist = np.empty(max_iter + 1)
+    steps = np.zeros((max_iter + 1, robot.n_segments, 3))
     with compile_notice("trace solver"):
-        cfg, info = trace_one(arrays.blob, values, init, params, hist, rows)
+        cfg, info = trace_one(arrays.blob, values, init, params, hist, rows, steps)
     if info[Info.ITER] < 0:
         raise_input_fault(int(info[Info.ITER]), values.tolist())
     n_hist = int(info[Info.NHIST])
-    result = SolveResult(robot, np.concatenate((info, cfg.reshape(-1), hist[:n_hist])), tol, method, True)
+    result = SolveResult(robot, np.concatenate((info, cfg.reshape(-1), hist[:n_hist])), tol, method, True, direction is not None)
     snapshots = []
-    for r in range(1 + 2 * (n_hist - 1)):
+    for r in range(int(info[Info.NTRACE])):
         joints, directions, links, lengths, gaps = split_snapshot(rows[r], arrays.m)
         phase: Phase = "start" if r == 0 else ("forward" if r % 2 == 1 else "backward")
         snapshots.append(ChainSnapshot(phase, (r + 1) // 2, joints, directions, links, lengths, gaps))
     target_dir = values[3:6] / np.linalg.norm(values[3:6]) if direction is not None else None
-    return Trace(robot, result, tuple(snapshots), values[0:3].copy(), target_dir)
+    step_cfgs = steps[:n_hist]
+    step_cfgs.setflags(write=False)
+    return Trace(robot, result, tuple(snapshots), values[0:3].copy(), target_dir, step_cfgs)

@@ -21,9 +21,10 @@ import numpy as np
 
 from ._jit import inlined_kernel, kernel, leaf_kernel
 from .arrays import copy1, copy2, fill1, fill2
-from .chain import Chain, cfg_from_params, chain_in, chain_sizes, params_from_cfg
+from .chain import Chain, cfg_from_params, chain_from_params, chain_in, chain_sizes, params_from_cfg
+from .problem import note_step
 from .constraints import drop_outward, project
-from .layout import KernelInfo, MethodCode
+from .layout import KernelInfo, MethodCode, Unreachable
 from .lsq import broyden_update, damped_step
 from .varmodel import TipModel, VarModel, Vars, fd_jacobian, pack_vars, pose_residual, unpack_vars, variables
 
@@ -71,18 +72,17 @@ def baseline_space(lim, has_dir):
 
 
 @kernel
-def run_baseline(pb, start):
+def run_baseline(pb, start, rec):
     """:func:`solve_baseline` in a space of its own, built here (for a caller without one:
     the FABRIKc strategy's rare least-squares escape)."""
-    return solve_baseline(pb, baseline_space(pb.lim, pb.tgt.has_dir), start)
+    return solve_baseline(pb, baseline_space(pb.lim, pb.tgt.has_dir), start, rec)
 
 
 @leaf_kernel
-def solve_baseline(pb, bs, start):
+def solve_baseline(pb, bs, start, rec):
     """Solve the problem with ``jacobian`` or ``dls`` (pb.opts.method) from ``start`` (n, 3)
-    into pb.out (the configuration, and the position error before the first and after every
-    iteration as far as ``pb.out.hist`` has room). ``bs``: :func:`baseline_space`.
-    Returns the KernelInfo."""
+    into pb.out; records (``problem.note_step``) the start, if nothing is recorded yet, and
+    every iteration. ``bs``: :func:`baseline_space`. Returns (KernelInfo, records)."""
     ch = bs.ch
     bw = bs.bw
     fill1(bw.dx, 0.0)  # every run starts as from fresh arrays
@@ -94,15 +94,26 @@ def solve_baseline(pb, bs, start):
     pack_vars(bs.var, ch, bw.x)
     project(pb.lim, bs.var, bw.x)
     model = VarModel(TipModel(bs.var, pb.base, (0.0, 0.0, 0.0), ch.L, ch.S, bs.R), pb.tgt.p, pb.tgt.z, pb.tgt.has_dir, True)
-    it, n_hist = _iterate(bw, model, pb.lim, 6 if pb.tgt.has_dir else 3, pb.opts, pb.out.hist)
+    it, rec = _iterate(bs, model, pb, 6 if pb.tgt.has_dir else 3, rec)
     unpack_vars(bs.var, bw.x, ch)
     cfg_from_params(pb.table, pb.topo, pb.lim, ch.th, ch.de, ch.L, ch.S, pb.out.cfg)
-    return KernelInfo(it, 0, 0, n_hist)
+    return KernelInfo(it, 0, 0, rec.n_hist, rec.n_trace, Unreachable.NO.value), rec
 
 
 @inlined_kernel
-def _iterate(bw, model, lim, rows, opts, hist):
-    """The baseline's iteration from x; returns (iterations, history entries written)."""
+def _note(bs, pb, pos, rec):
+    """Record an iteration: its position error, and (when configurations are recorded) the chain at x."""
+    if rec.n_hist < pb.out.steps.shape[0]:
+        unpack_vars(bs.var, bs.bw.x, bs.ch)
+        chain_from_params(pb.base, bs.ch, False, pb.tgt.z, bs.R)
+    return note_step(pb, rec, pos, bs.ch, bs.R)
+
+
+@inlined_kernel
+def _iterate(bs, model, pb, rows, rec):
+    """The baseline's iteration from x; returns (iterations, records)."""
+    bw = bs.bw
+    opts = pb.opts
     x = bw.x
     nx = x.shape[0]
     dls = opts.method == MethodCode.DLS
@@ -110,10 +121,8 @@ def _iterate(bw, model, lim, rows, opts, hist):
     cost = 0.0
     for i in range(rows):
         cost += bw.e[i] * bw.e[i]
-    n_hist = 0
-    if hist.shape[0] > 0:
-        hist[0] = pos
-        n_hist = 1
+    if rec.n_hist == 0:
+        rec = _note(bs, pb, pos, rec)
     # With more variables than residuals (position targets, long robots) DLS measures the
     # Jacobian less often: Broyden updates after accepted steps, measured anew after a
     # refused Broyden step or a poor one (the cost not below a quarter). A measurement costs
@@ -134,37 +143,36 @@ def _iterate(bw, model, lim, rows, opts, hist):
             if broyden:
                 have_jx = True
                 copy2(bw.jx, bw.jac)
-        if not _step(bw, model.tip.var, lim, rows, lam, dls):
+        stop = not _step(bw, model.tip.var, pb.lim, rows, lam, dls)
+        if not stop:
+            for j in range(nx):
+                bw.xt[j] = x[j] + bw.dx[j]
+            project(pb.lim, model.tip.var, bw.xt)
+            p2, a2 = pose_residual(model, bw.xt, bw.e2)
+            c2 = 0.0
+            for i in range(rows):
+                c2 += bw.e2[i] * bw.e2[i]
+            if not dls or c2 < cost:
+                if broyden:
+                    broyden_update(bw.jx, x, bw.xt, bw.e, bw.e2, rows)
+                    measured = False
+                    if c2 > 0.25 * cost:
+                        have_jx = False
+                copy1(x, bw.xt, nx)
+                copy1(bw.e, bw.e2, rows)
+                cost = c2
+                pos = p2
+                ang = a2
+                lam = max(lam * 0.3, 1e-12)
+            elif broyden and not measured:
+                have_jx = False  # a refused Broyden step: measure the Jacobian, damping as it was
+            else:
+                lam *= 10.0
+                stop = lam > 1e8
+        rec = _note(bs, pb, pos, rec)
+        if stop:
             break
-        for j in range(nx):
-            bw.xt[j] = x[j] + bw.dx[j]
-        project(lim, model.tip.var, bw.xt)
-        p2, a2 = pose_residual(model, bw.xt, bw.e2)
-        c2 = 0.0
-        for i in range(rows):
-            c2 += bw.e2[i] * bw.e2[i]
-        if not dls or c2 < cost:
-            if broyden:
-                broyden_update(bw.jx, x, bw.xt, bw.e, bw.e2, rows)
-                measured = False
-                if c2 > 0.25 * cost:
-                    have_jx = False
-            copy1(x, bw.xt, nx)
-            copy1(bw.e, bw.e2, rows)
-            cost = c2
-            pos = p2
-            ang = a2
-            lam = max(lam * 0.3, 1e-12)
-        elif broyden and not measured:
-            have_jx = False  # a refused Broyden step: measure the Jacobian, damping as it was
-        else:
-            lam *= 10.0
-            if lam > 1e8:
-                break
-        if n_hist < hist.shape[0]:
-            hist[n_hist] = pos
-            n_hist += 1
-    return it, n_hist
+    return it, rec
 
 
 @inlined_kernel

@@ -23,11 +23,11 @@ from .chain import angles_from_chain, cfg_from_params, topology
 from .constraints import limits_of
 from .layout import N_INFO, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, MethodCode, Param, read_blob, read_params, read_snapshot, write_info
 from .paper import paper_space, solve_paper
-from .problem import Outputs, Problem, problem_of
+from .problem import Outputs, Problem, Records, problem_of, scaled_norm
 from .strategy import fabrikc_space, solve_fabrikc
 from .target import target_of
 
-__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "default_start", "verify", "checked_target"]
+__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target"]
 
 
 @kernel
@@ -36,10 +36,7 @@ def verify(table, base, cfg, target, has_dir, info):
     frames = forward_frames(table, base, cfg)
     n = table.shape[0]
     tip = frames[n]
-    ex = tip[0, 3] - target[0]
-    ey = tip[1, 3] - target[1]
-    ez = tip[2, 3] - target[2]
-    info[Info.POS_ERR] = math.sqrt(ex * ex + ey * ey + ez * ez)
+    info[Info.POS_ERR] = scaled_norm((tip[0, 3] - target[0], tip[1, 3] - target[1], tip[2, 3] - target[2]))  # finite for huge targets
     if has_dir:
         zx = target[3]
         zy = target[4]
@@ -136,7 +133,7 @@ def _prepare(table, base, start, values, params, out, info):
 @inlined_kernel
 def _report(pr, kinfo):
     """The solver's counts and the independent check of its configuration into info."""
-    write_info(pr.info, kinfo)
+    write_info(pr.info, kinfo, pr.pb.unreachable)
     verify(pr.pb.table, pr.pb.base, pr.pb.out.cfg, pr.target, pr.pb.tgt.has_dir, pr.info)
 
 
@@ -146,7 +143,7 @@ def _solve_any(pr):
     pb = pr.pb
     method = pb.opts.method
     if method == MethodCode.JACOBIAN.value or method == MethodCode.DLS.value:
-        kinfo = solve_baseline(pb, baseline_space(pb.lim, pb.tgt.has_dir), pr.start)
+        kinfo, _rec = solve_baseline(pb, baseline_space(pb.lim, pb.tgt.has_dir), pr.start, Records(0, 0))
     elif method == MethodCode.PAPER.value:
         kinfo = solve_paper(pb, paper_space(pb), pr.start)
     else:
@@ -178,7 +175,7 @@ def _packed(blob, start, out, values, options):
             if not math.isfinite(start[i, c]):
                 fault = Fault.START_NOT_FINITE
     info[Info.ITER] = fault.value
-    outs = Outputs(out[N_INFO : N_INFO + 3 * n].reshape((n, 3)), out[N_INFO + 3 * n :], np.empty((0, 1)))
+    outs = Outputs(out[N_INFO : N_INFO + 3 * n].reshape((n, 3)), out[N_INFO + 3 * n :], np.empty((0, 1)), np.empty((0, n, 3)))
     return fault.value, _prepare(table, base, start, target, params, outs, info)
 
 
@@ -222,7 +219,7 @@ def solve_packed_baseline(
 ) -> int:
     fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
     if fault == Fault.NONE.value:
-        _report(pr, solve_baseline(pr.pb, baseline_space(pr.pb.lim, pr.pb.tgt.has_dir), pr.start))
+        _report(pr, solve_baseline(pr.pb, baseline_space(pr.pb.lim, pr.pb.tgt.has_dir), pr.start, Records(0, 0))[0])
     return fault
 
 
@@ -231,9 +228,10 @@ SOLVE_PACKED: tuple[Any, ...] = (solve_packed_paper, solve_packed_fabrikc, solve
 
 
 @entry_kernel
-def trace_one(blob: Array, values: Array, start: Array, params: Array, hist: Array, trace: Array) -> tuple[Array, Array]:
+def trace_one(blob: Array, values: Array, start: Array, params: Array, hist: Array, trace: Array, steps: Array) -> tuple[Array, Array]:
     """Solve the target values (6,) by params (layout.pack_params), recording the joint chain
-    after every phase into ``trace`` and the error into ``hist``. Returns (cfg, info)."""
+    after every phase into ``trace``, and the error and the configuration at the start and
+    after every iteration into ``hist`` and ``steps``. Returns (cfg, info)."""
     base, table = read_blob(blob)
     cfg = np.zeros((table.shape[0], 3))
     info = np.zeros(N_INFO)
@@ -242,7 +240,7 @@ def trace_one(blob: Array, values: Array, start: Array, params: Array, hist: Arr
     if fault != Fault.NONE:
         info[Info.ITER] = fault.value
         return cfg, info
-    _solve_any(_prepare(table, base, start, target, params, Outputs(cfg, hist, trace), info))
+    _solve_any(_prepare(table, base, start, target, params, Outputs(cfg, hist, trace, steps), info))
     return cfg, info
 
 
@@ -253,8 +251,9 @@ def solve_many(blob: Array, targets: Array, start: Array, params: Array, cfg_out
     base, table = read_blob(blob)
     hist = np.empty(0)
     trace = np.empty((0, 1))
+    steps = np.empty((0, table.shape[0], 3))
     for j in prange(targets.shape[0]):
-        _solve_row(table, base, targets[j], start, params, Outputs(cfg_out[j], hist, trace), info_out[j])
+        _solve_row(table, base, targets[j], start, params, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
 
 
 @kernel
@@ -281,3 +280,20 @@ def snapshot_configurations(blob: Array, trace: Array, out: Array) -> None:
             de[k] = 0.0
         angles_from_chain(base, D, th, de, R)
         cfg_from_params(table, topo, lim, th, de, L, S, out[row])
+
+
+@parallel_kernel
+def forward_tips(blob: Array, cfgs: Array, out: Array) -> None:
+    """Tip position and direction (N, 6) of configurations (N, n, 3), in parallel."""
+    base, table = read_blob(blob)
+    for j in prange(cfgs.shape[0]):
+        _tip_row(table, base, cfgs[j], out[j])
+
+
+@kernel
+def _tip_row(table, base, cfg, out):
+    frames = forward_frames(table, base, cfg)
+    n = table.shape[0]
+    for r in range(3):
+        out[r] = frames[n, r, 3]
+        out[3 + r] = frames[n, r, 2]

@@ -18,6 +18,7 @@ import numpy as np
 from ._jit import inlined_kernel, leaf_kernel
 from .arrays import copy1, copy2
 from .chain import chain_from_params
+from .problem import note_step
 from .constraints import drop_outward, drop_outward_of, project
 from .lsq import broyden_update, step_from
 from .varmodel import TipModel, VarModel, Vars, fd_jacobian, pack_vars, tip_of, tip_values, unpack_vars, variables
@@ -69,8 +70,9 @@ def finish_space(lim, has_dir):
 
 
 @leaf_kernel
-def finish(fs, ch, lim, tgt, base, tol, max_steps, R):
-    """Damped Gauss–Newton on the tip position from the chain's (θ, δ, L, S); returns (error, steps).
+def finish(fs, ch, pb, max_steps, R, rec):
+    """Damped Gauss–Newton on the tip position from the chain's (θ, δ, L, S) for the problem
+    ``pb``; returns (error, steps, records), every step recorded (``problem.note_step``).
 
     Steps are projected into the limits, with an active set; the Jacobian is by
     forward differences, refreshed by Broyden updates after accepted steps and measured
@@ -79,22 +81,32 @@ def finish(fs, ch, lim, tgt, base, tol, max_steps, R):
     nothing is changed and the error returned is +inf. ``fs``: :func:`finish_space`.
     """
     m = ch.th.shape[0]
+    tgt = pb.tgt
     var = fs.var
     fw = fs.fw
     pack_vars(var, ch, fw.x)
-    project(lim, var, fw.x)
-    model = TipModel(var, base, tgt.z, ch.L, ch.S, R)
+    project(pb.lim, var, fw.x)
+    model = TipModel(var, pb.base, tgt.z, ch.L, ch.S, R)
     tip_values(model, fw.x, fw.f0)
     err = _residual(fw.f0, tgt, fw.r)
     steps = 0
-    if tgt.has_dir and fw.f0[3] > lim.bmax[m - 1] + 1e-12:
+    if tgt.has_dir and fw.f0[3] > pb.lim.bmax[m - 1] + 1e-12:
         # ẑ* bends the last segment past its limit from here: no feasible start.
-        return np.inf, 0
+        return np.inf, 0, rec
     if var.nx > 0:
-        err, steps = _gauss_newton(fw, model, lim, tgt, err, tol, max_steps)
+        err, steps, rec = _gauss_newton(fs, model, pb, err, max_steps, rec, ch)
     unpack_vars(var, fw.x, ch)
-    chain_from_params(base, ch, tgt.has_dir, tgt.z, R)
-    return err, steps
+    chain_from_params(pb.base, ch, tgt.has_dir, tgt.z, R)
+    return err, steps, rec
+
+
+@inlined_kernel
+def _note(fs, model, pb, err, rec, ch):
+    """Record a step: its error, and (when configurations are recorded) the chain at x."""
+    if rec.n_hist < pb.out.steps.shape[0]:
+        unpack_vars(fs.var, fs.fw.x, ch)
+        chain_from_params(pb.base, ch, pb.tgt.has_dir, pb.tgt.z, model.R)
+    return note_step(pb, rec, err, ch, model.R)
 
 
 @leaf_kernel
@@ -108,49 +120,52 @@ def _residual(values, tgt, r):
 
 
 @inlined_kernel
-def _gauss_newton(fw, model, lim, tgt, err, tol, max_steps):
-    """The finish's iteration from a feasible x; returns (error, steps) of the best point (x)."""
+def _gauss_newton(fs, model, pb, err, max_steps, rec, ch):
+    """The finish's iteration from a feasible x; returns (error, steps, records) of the best point (x)."""
+    fw = fs.fw
+    lim = pb.lim
+    tgt = pb.tgt
     last_max = lim.bmax[lim.bmax.shape[0] - 1]
     mu = 1e-4
     fresh = False  # jac is usable at x (measured there, or Broyden-updated to it)
     exact = False  # jac is the finite-difference Jacobian measured at x
     window_err = err
     steps = 0
-    while steps < max_steps and err > tol:
+    while steps < max_steps and err > pb.opts.tol:
         steps += 1
         if not fresh:
             fd_jacobian(VarModel(model, tgt.p, tgt.z, tgt.has_dir, False), fw.x, fw.f0, 4, fw.jac, fw.xt, fw.r2)
             fresh = True
             exact = True
-        if not _trial(fw, model.var, lim, tgt.has_dir, mu):
+        stop = not _trial(fw, model.var, lim, tgt.has_dir, mu)
+        if not stop:
+            q, qt = _keep_last_bend(fw, model, lim, tgt.has_dir, tip_of(model, fw.xt))
+            e2 = math.sqrt((q[0] - tgt.p[0]) ** 2 + (q[1] - tgt.p[1]) ** 2 + (q[2] - tgt.p[2]) ** 2)
+            if e2 < err and not (tgt.has_dir and qt > last_max + 1e-12):
+                fw.f0[0] = q[0]
+                fw.f0[1] = q[1]
+                fw.f0[2] = q[2]
+                fw.f0[3] = qt
+                _residual(fw.f0, tgt, fw.r2)
+                broyden_update(fw.jac, fw.x, fw.xt, fw.r, fw.r2, 4)
+                exact = False
+                copy1(fw.x, fw.xt, fw.x.shape[0])
+                copy1(fw.r, fw.r2, 4)
+                err = e2
+                mu = max(mu * 0.2, 1e-12)
+            else:
+                mu *= 8.0
+                # A refused Broyden step: measure the Jacobian anew (one measured at x stays
+                # valid, so a refused step from it only damps harder).
+                fresh = fresh and exact
+                stop = mu > 1e6
+            if not stop and steps % FINISH_WINDOW == 0:
+                stop = err > FINISH_RHO * window_err
+                window_err = err
+        rec = _note(fs, model, pb, err, rec, ch)
+        if stop:
             break
-        q, qt = _keep_last_bend(fw, model, lim, tgt.has_dir, tip_of(model, fw.xt))
-        e2 = math.sqrt((q[0] - tgt.p[0]) ** 2 + (q[1] - tgt.p[1]) ** 2 + (q[2] - tgt.p[2]) ** 2)
-        if e2 < err and not (tgt.has_dir and qt > last_max + 1e-12):
-            fw.f0[0] = q[0]
-            fw.f0[1] = q[1]
-            fw.f0[2] = q[2]
-            fw.f0[3] = qt
-            _residual(fw.f0, tgt, fw.r2)
-            broyden_update(fw.jac, fw.x, fw.xt, fw.r, fw.r2, 4)
-            exact = False
-            copy1(fw.x, fw.xt, fw.x.shape[0])
-            copy1(fw.r, fw.r2, 4)
-            err = e2
-            mu = max(mu * 0.2, 1e-12)
-        else:
-            mu *= 8.0
-            if not exact:
-                # A refused Broyden step: measure the Jacobian anew (one measured at x
-                # stays valid, so a refused step from it only damps harder).
-                fresh = False
-            if mu > 1e6:
-                break
-        if steps % FINISH_WINDOW == 0:
-            if err > FINISH_RHO * window_err:
-                break
-            window_err = err
-    return err, steps
+    return err, steps, rec
 
 
 @inlined_kernel

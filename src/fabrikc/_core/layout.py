@@ -29,12 +29,15 @@ __all__ = [
     "N_PARAMS",
     "Info",
     "N_INFO",
+    "Unreachable",
+    "UNREACHABLE_REASONS",
     "Fault",
     "FAULT_MESSAGES",
     "KernelInfo",
     "SolveOptions",
     "read_params",
     "SWITCH_FRACTION",
+    "DIRECTION_TOL",
     "pack_blob",
     "unpack_blob",
     "pack_params",
@@ -98,6 +101,8 @@ N_PARAMS = len(Param)
 
 #: Fraction of the robot's reach below which the Gauss–Newton finish is tried early.
 SWITCH_FRACTION = 0.1
+#: A solution's tip direction must be within this angle (radians) of the target's.
+DIRECTION_TOL = 1e-6
 
 
 class Info(IntEnum):
@@ -106,15 +111,33 @@ class Info(IntEnum):
     ITER = 0  # iterations: reaching, Gauss–Newton steps and escapes (or a Fault code < 0)
     RESTARTS = 1
     POLISH = 2  # Gauss–Newton steps among the iterations
-    NHIST = 3  # entries of the history written
+    NHIST = 3  # entries of the history written (the start and every iteration, as far as there was room)
     POS_ERR = 4  # |p_tip - p*| by independent forward kinematics
     DIR_ERR = 5  # angle between tip and target directions (0 without a direction)
     LIMITS_OK = 6  # 1: every θ and length inside the robot's limits
     TIP = 7  # 7..9 tip position
     TIP_DIR = 10  # 10..12 tip direction
+    UNREACHABLE = 13  # an Unreachable code: why no configuration can meet the target, where provable
+    NTRACE = 14  # rows of the trace written
 
 
 N_INFO = len(Info) + 4  # TIP and TIP_DIR hold three values each
+
+
+class Unreachable(IntEnum):
+    """Targets no configuration can meet, provably (``problem.unreachable``)."""
+
+    NO = 0  # not proven unreachable
+    BEYOND_REACH = 1  # farther from the base than the robot is long
+    OUTSIDE_BENDING_LIMITS = 2  # a direction turned from the base axis by more than all bends together
+
+
+#: The reason a result gives for each Unreachable code (NO: "not converged", when it did not converge).
+UNREACHABLE_REASONS = {
+    Unreachable.NO: "not converged",
+    Unreachable.BEYOND_REACH: "beyond reach",
+    Unreachable.OUTSIDE_BENDING_LIMITS: "outside the bending limits",
+}
 
 
 class Fault(IntEnum):
@@ -142,7 +165,9 @@ class KernelInfo(NamedTuple):
     iterations: int
     restarts: int
     polish_steps: int
-    n_hist: int
+    n_hist: int  # entries of the history (and of the steps) written
+    n_trace: int  # rows of the trace written
+    proof: int  # an Unreachable code the solve found (NO when it found none)
 
 
 class SolveOptions(NamedTuple):
@@ -254,12 +279,15 @@ def read_params(params):
 
 
 @leaf_kernel
-def write_info(info, kinfo):
-    """The solver's counts into the output's info (the check fills the rest)."""
+def write_info(info, kinfo, unreachable):
+    """The solver's counts and the Unreachable code (``unreachable``, known before the solve,
+    or the one the solve found) into the output's info (the check fills the rest)."""
     info[Info.ITER] = kinfo.iterations
     info[Info.RESTARTS] = kinfo.restarts
     info[Info.POLISH] = kinfo.polish_steps
     info[Info.NHIST] = kinfo.n_hist
+    info[Info.NTRACE] = kinfo.n_trace
+    info[Info.UNREACHABLE] = max(unreachable, kinfo.proof)
 
 
 @leaf_kernel

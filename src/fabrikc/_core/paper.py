@@ -12,7 +12,7 @@ import numpy as np
 
 from ._jit import inlined_kernel, leaf_kernel
 from .chain import chain_in, chain_sizes
-from .layout import KernelInfo
+from .layout import KernelInfo, Unreachable
 from .problem import begin, reach_recorded, straight_only, write_configuration
 
 __all__ = ["paper_space", "solve_paper"]
@@ -43,7 +43,7 @@ def _section_iii(pb, ch, start, R):
         straight_only(pb, ch)
     else:
         while e > pb.opts.tol and k < pb.opts.max_iter:
-            e, rec = reach_recorded(pb, ch, rec)  # the forward, then the backward phase
+            e, rec = reach_recorded(pb, ch, rec, R)  # the forward, then the backward phase
             k += 1
     write_configuration(pb, start, ch, ch, R, pb.out.cfg)  # θ, δ by (6), (7), (13)
-    return KernelInfo(k, 0, 0, rec.n_hist)
+    return KernelInfo(k, 0, 0, rec.n_hist, rec.n_trace, Unreachable.NO.value)

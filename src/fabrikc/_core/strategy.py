@@ -32,8 +32,8 @@ from .baselines import run_baseline
 from .chain import Chain, Kept, cfg_from_params, chain_from_params, chain_in, chain_sizes, keep, kept_in, kept_sizes, load_kept, params_from_cfg, tip_error
 from .constraints import reach_of
 from .finish import FinishSpace, finish, finish_space
-from .layout import KernelInfo, MethodCode, SolveOptions
-from .problem import Outputs, Problem, begin, reach_recorded, straight_only, write_configuration
+from .layout import KernelInfo, MethodCode, SolveOptions, Unreachable
+from .problem import Outputs, Problem, Records, begin, reach_recorded, straight_only, wrist_unreachable, write_configuration
 
 __all__ = ["Workspace", "fabrikc_space", "solve_fabrikc", "seed_start", "REACH_WINDOW", "REACH_RHO"]
 
@@ -53,6 +53,8 @@ WARM_MIN_BEND = 0.1
 PULL_RESTARTS = 4
 #: The least-squares escape's own iteration bound.
 ESCAPE_ITER = 100
+#: Reaching iterations towards a target that provably cannot be met (the closest shape).
+CLOSEST_ITER = 30
 
 
 class Workspace(NamedTuple):
@@ -67,7 +69,7 @@ class Workspace(NamedTuple):
     R: np.ndarray
     run_start: np.ndarray  # (n, 3)
     fin: FinishSpace
-    esc_out: Outputs  # the escape's (n, 3) configuration, no history, no trace
+    esc_cfg: np.ndarray  # (n, 3) where the least-squares escape writes its answer
 
 
 class Progress(NamedTuple):
@@ -75,6 +77,8 @@ class Progress(NamedTuple):
     polish: int  # Gauss–Newton steps among it
     restarts: int
     best_err: float  # the error of ``best``
+    rec: Records  # what has been recorded
+    proof: int  # an Unreachable code found on the way (NO: none)
 
 
 @inlined_kernel
@@ -90,8 +94,7 @@ def fabrikc_space(pb):
     best, f, r = kept_in(flat, f, rows, r, m)
     kept, f, r = kept_in(flat, f, rows, r, m)
     glob, f, r = kept_in(flat, f, rows, r, m)
-    esc_out = Outputs(rows[r + 3 + n : r + 3 + 2 * n], flat[0:0], rows[0:0])
-    return Workspace(ch, best, kept, glob, rows[r : r + 3], rows[r + 3 : r + 3 + n], finish_space(pb.lim, pb.tgt.has_dir), esc_out)
+    return Workspace(ch, best, kept, glob, rows[r : r + 3], rows[r + 3 : r + 3 + n], finish_space(pb.lim, pb.tgt.has_dir), rows[r + 3 + n : r + 3 + 2 * n])
 
 
 @leaf_kernel
@@ -101,18 +104,27 @@ def solve_fabrikc(pb, ws, start):
     copy2(ws.run_start, start)
     err, rec = begin(pb, ws.ch, start, ws.R)
     keep(ws.ch, ws.best)
-    pr = Progress(0, 0, 0, err)
+    pr = Progress(0, 0, 0, err, rec, Unreachable.NO.value)
     if pb.topo.m == 0:
         straight_only(pb, ws.ch)
         keep(ws.ch, ws.best)
+    elif pb.unreachable != Unreachable.NO.value:
+        pr = _closest(pb, ws, pr, err)
     else:
-        pr, rec = _run(pb, ws, pr, rec, err)
+        pr = _run(pb, ws, pr, err)
     write_configuration(pb, start, ws.best, ws.ch, ws.R, pb.out.cfg)
-    return KernelInfo(pr.it, pr.restarts, pr.polish, rec.n_hist)
+    return KernelInfo(pr.it, pr.restarts, pr.polish, pr.rec.n_hist, pr.rec.n_trace, pr.proof)
 
 
 @inlined_kernel
-def _run(pb, ws, pr, rec, err):
+def _reach(pb, ws, pr):
+    """One reaching iteration (Section III), recorded; returns (error, progress)."""
+    err, rec = reach_recorded(pb, ws.ch, pr.rec, ws.R)
+    return err, Progress(pr.it + 1, pr.polish, pr.restarts, pr.best_err, rec, pr.proof)
+
+
+@inlined_kernel
+def _run(pb, ws, pr, err):
     """The loop of steps until the chain is within tol or the budget is spent."""
     opts = pb.opts
     switch = opts.switch * reach_of(pb.lim)
@@ -126,8 +138,7 @@ def _run(pb, ws, pr, rec, err):
         if warm:
             warm = False
         else:
-            err, rec = reach_recorded(pb, ws.ch, rec)
-            pr = Progress(pr.it + 1, pr.polish, pr.restarts, pr.best_err)
+            err, pr = _reach(pb, ws, pr)
             run_it += 1
             if err < pr.best_err:
                 pr = _kept_best(ws, pr, err)
@@ -157,8 +168,12 @@ def _run(pb, ws, pr, rec, err):
             chain_from_params(pb.base, ws.ch, False, pb.tgt.z, ws.R)
             continue
         # Stalled and not finished: the reaching phases have run into a limit-made local
-        # minimum (bends pinned on their limits, often a feed at its end).
-        pr = Progress(pr.it, pr.polish, pr.restarts + 1, pr.best_err)
+        # minimum (bends pinned on their limits, often a feed at its end), or no solution
+        # exists. Where that is provable (problem.wrist_unreachable), the search ends here.
+        pr = Progress(pr.it, pr.polish, pr.restarts + 1, pr.best_err, pr.rec, pr.proof)
+        if pr.restarts == 1 and wrist_unreachable(pb):
+            pr = Progress(pr.it, pr.polish, pr.restarts, pr.best_err, pr.rec, Unreachable.OUTSIDE_BENDING_LIMITS.value)
+            break
         e2, pr = _escape(pb, ws, pr)
         if e2 > opts.tol:
             e2, pr = _pull_in(pb, ws, pr)
@@ -173,9 +188,22 @@ def _run(pb, ws, pr, rec, err):
         run_it = 0
         polished = False
     if glob_err < pr.best_err:
-        pr = Progress(pr.it, pr.polish, pr.restarts, glob_err)
+        pr = Progress(pr.it, pr.polish, pr.restarts, glob_err, pr.rec, pr.proof)
         keep(ws.glob, ws.best)
-    return pr, rec
+    return pr
+
+
+@inlined_kernel
+def _closest(pb, ws, pr, err):
+    """A target no configuration meets (provably, ``problem.unreachable``): no finish, no
+    escape, no restart, only up to CLOSEST_ITER reaching iterations towards it, the best kept
+    (none for a target so far that the phases' arithmetic would overflow)."""
+    reach = reach_of(pb.lim)
+    while pr.it < min(CLOSEST_ITER, pb.opts.max_iter) and err < 1e6 * max(reach, 1e-300):
+        err, pr = _reach(pb, ws, pr)
+        if err < pr.best_err:
+            pr = _kept_best(ws, pr, err)
+    return pr
 
 
 @inlined_kernel
@@ -190,16 +218,15 @@ def _max_bend(ch):
 def _kept_best(ws, pr, err):
     """The chain (error err) becomes the run's best."""
     keep(ws.ch, ws.best)
-    return Progress(pr.it, pr.polish, pr.restarts, err)
+    return Progress(pr.it, pr.polish, pr.restarts, err, pr.rec, pr.proof)
 
 
 @inlined_kernel
 def _finish_step(pb, ws, pr):
     """Gauss–Newton from the chain's parameters within what is left of the budget.
     Returns (its error, progress)."""
-    budget = min(FINISH_STEPS, pb.opts.max_iter - pr.it)
-    e2, steps = finish(ws.fin, ws.ch, pb.lim, pb.tgt, pb.base, pb.opts.tol, budget, ws.R)
-    return e2, Progress(pr.it + steps, pr.polish + steps, pr.restarts, pr.best_err)
+    e2, steps, rec = finish(ws.fin, ws.ch, pb, min(FINISH_STEPS, pb.opts.max_iter - pr.it), ws.R, pr.rec)
+    return e2, Progress(pr.it + steps, pr.polish + steps, pr.restarts, pr.best_err, rec, pr.proof)
 
 
 @inlined_kernel
@@ -219,10 +246,10 @@ def _escape(pb, ws, pr):
     if pr.it >= pb.opts.max_iter:
         return np.inf, pr
     opts = SolveOptions(pb.opts.tol, min(ESCAPE_ITER, pb.opts.max_iter - pr.it), MethodCode.DLS.value, pb.opts.switch)
-    escape = Problem(pb.table, pb.topo, pb.lim, pb.base, pb.tgt, opts, ws.esc_out)
-    info = run_baseline(escape, ws.run_start)
-    pr = Progress(pr.it + info.iterations, pr.polish, pr.restarts, pr.best_err)
-    params_from_cfg(pb.table, pb.topo, pb.lim, ws.esc_out.cfg, ws.ch)
+    out = Outputs(ws.esc_cfg, pb.out.hist, pb.out.trace, pb.out.steps)  # its answer here, its iterations recorded with the rest
+    info, rec = run_baseline(Problem(pb.table, pb.topo, pb.lim, pb.base, pb.tgt, opts, out, pb.unreachable), ws.run_start, pr.rec)
+    pr = Progress(pr.it + info.iterations, pr.polish, pr.restarts, pr.best_err, rec, pr.proof)
+    params_from_cfg(pb.table, pb.topo, pb.lim, ws.esc_cfg, ws.ch)
     for k in range(pb.topo.m):
         ws.ch.th[k] = min(ws.ch.th[k], pb.lim.bmax[k])
     return _finish_kept(pb, ws, pr)

@@ -1,0 +1,153 @@
+"""Writing many solutions fast: JSON Lines and CSV, a chunk of a batch at a time.
+
+The text of a chunk is built from its arrays, not from one dict per row: orjson writes the
+numbers of the whole chunk at once (the shortest text that reads back exactly, as repr does,
+but in C), and each row is then joined from constant pieces and those numbers. A number that
+is not finite would be a bug: it raises instead of reaching the output.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import numpy as np
+import orjson
+
+from ._errors import FabrikcError
+from ._model import Robot, SegmentType
+from ._core.layout import UNREACHABLE_REASONS
+from ._results import BatchResult
+
+__all__ = ["Format", "FORMATS", "csv_header", "csv_chunk", "jsonl_chunk", "dumps", "summary_line"]
+
+Format = Literal["jsonl", "csv"]
+FORMATS: tuple[str, ...] = ("jsonl", "csv")
+
+
+def dumps(obj: Any) -> bytes:
+    """One JSON object as a line (bytes, with the newline); never NaN or infinity."""
+    try:
+        return orjson.dumps(obj, option=orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_APPEND_NEWLINE) if _finite(obj) else _nonfinite()
+    except orjson.JSONEncodeError as exc:
+        raise FabrikcError(f"internal error: cannot write JSON: {exc} (please report it)") from None
+
+
+def _finite(obj: Any) -> bool:
+    if isinstance(obj, float):
+        return math.isfinite(obj)
+    if isinstance(obj, dict):
+        return all(_finite(v) for v in obj.values())
+    if isinstance(obj, (list, tuple)):
+        return all(_finite(v) for v in obj)
+    if isinstance(obj, np.ndarray):
+        return bool(np.isfinite(obj).all()) if obj.dtype.kind == "f" else True
+    return True
+
+
+def _nonfinite() -> bytes:
+    raise FabrikcError("internal error: a non-finite number in the output (please report it)")
+
+
+def _lines(block: np.ndarray) -> list[bytes]:
+    """Each row of a (rows, cols) block of numbers as comma-separated text (no NaN, no inf)."""
+    if block.dtype.kind == "f" and not np.isfinite(block).all():
+        _nonfinite()
+    if block.shape[0] == 0:
+        return []
+    text = orjson.dumps(np.ascontiguousarray(block), option=orjson.OPT_SERIALIZE_NUMPY)
+    return text[2:-2].split(b"],[")
+
+
+#: The text of a reason, by layout.Unreachable code; a converged row has none.
+_REASON_TEXT = np.array([r.encode() for r in UNREACHABLE_REASONS.values()], dtype=object)
+
+
+def _flags(batch: BatchResult) -> tuple[list[bytes], list[bytes], list[bytes]]:
+    """converged, within_limits and reason of every row, as text (reason empty when converged)."""
+    yes_no = np.array([b"false", b"true"], dtype=object)
+    codes = np.zeros(len(batch), dtype=np.int64) if batch.unreachable is None else batch.unreachable.astype(np.int64)
+    reasons = _REASON_TEXT[codes]
+    reasons[batch.converged] = b""
+    return yes_no[batch.converged.astype(np.int64)].tolist(), yes_no[batch.within_limits.astype(np.int64)].tolist(), reasons.tolist()
+
+
+def _angles(batch: BatchResult, degrees: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    cfg = batch.configurations
+    scale = 180.0 / math.pi if degrees else 1.0
+    return cfg[:, :, 0] * scale, cfg[:, :, 1] * scale, batch.direction_error * scale
+
+
+def csv_header(robot: Robot, degrees: bool) -> bytes:
+    """The CSV header: named columns, angles in radians (or ``_deg``: degrees)."""
+    unit = "_deg" if degrees else ""
+    cols = ["row", "iterations", "restarts", "converged", "reason", "within_limits", "position_error", f"direction_error{unit}"]
+    for i in range(robot.n_segments):
+        cols += [f"theta_{i}{unit}", f"delta_{i}{unit}", f"length_{i}"]
+    return (",".join(cols) + "\n").encode()
+
+
+def csv_chunk(batch: BatchResult, first_row: int, degrees: bool) -> bytes:
+    """The CSV rows of a batch chunk, numbered from ``first_row``; an empty direction_error
+    for targets without a direction."""
+    theta, delta, dir_err = _angles(batch, degrees)
+    n = batch.configurations.shape[1]
+    cfg = np.stack([theta, delta, batch.configurations[:, :, 2]], axis=2).reshape(len(batch), 3 * n)
+    ints = _lines(np.column_stack([np.arange(first_row, first_row + len(batch)), batch.iterations, batch.restarts]))
+    conv, within, reasons = _flags(batch)
+    if batch.has_direction:
+        nums = _lines(np.column_stack([batch.position_error, dir_err, cfg]))
+        lines = [b",".join(cells) for cells in zip(ints, conv, reasons, within, nums)]
+    else:
+        errs = _lines(batch.position_error[:, None])
+        rest = _lines(cfg)
+        lines = [b",".join(cells) for cells in zip(ints, conv, reasons, within, errs, [b""] * len(batch), rest)]
+    return b"\n".join(lines) + b"\n" if lines else b""
+
+
+def _jsonl_template(robot: Robot, method: str, degrees: bool) -> list[bytes]:
+    """The constant pieces of a JSON Lines row: each is followed by one of its values (the
+    row's closing brace comes last)."""
+    pieces = [b'{"converged":', b',"reason":', b',"iterations":', b',"position_error":', b',"direction_error":',
+              b',"within_limits":', b',"restarts":']
+    unit = b'"deg"' if degrees else b'"rad"'
+    opening = b',"method":"' + method.encode() + b'","units":"' + robot.units.encode() + b'","angle_units":' + unit + b',"configuration":['
+    for i, seg in enumerate(robot.segments):
+        pieces.append((opening if i == 0 else b"},") + b'{"type":"' + seg.type.value.encode() + b'","length":')
+        if seg.type is SegmentType.CONTINUUM:
+            pieces += [b',"theta":', b',"delta":']
+    pieces += [b'}],"tip":{"position":[', b",", b",", b'],"direction":[', b",", b",", b']},"row":']
+    return pieces
+
+
+def jsonl_chunk(batch: BatchResult, first_row: int, degrees: bool) -> bytes:
+    """The JSON Lines of a batch chunk (one solution object per line with its ``row``)."""
+    robot = batch.robot
+    theta, delta, dir_err = _angles(batch, degrees)
+    cols = [batch.position_error, dir_err]
+    for i, seg in enumerate(robot.segments):
+        cols.append(batch.configurations[:, i, 2])
+        if seg.type is SegmentType.CONTINUUM:
+            cols += [theta[:, i], delta[:, i]]
+    nums = _lines(np.column_stack(cols + [batch.tip_positions, batch.tip_directions]))
+    ints = _lines(np.column_stack([batch.iterations, batch.restarts, np.arange(first_row, first_row + len(batch))]))
+    pieces = _jsonl_template(robot, batch.method, degrees)
+    conv, within, reasons = _flags(batch)
+    reasons = [b'"' + r + b'"' if r else b"null" for r in reasons]
+    parts = [b""] * (2 * len(pieces))
+    parts[0::2] = pieces
+    out = []
+    for k in range(len(nums)):
+        its, rst, row = ints[k].split(b",")
+        num = nums[k].split(b",")
+        if not batch.has_direction:
+            num[1] = b"null"
+        parts[1::2] = [conv[k], reasons[k], its, num[0], num[1], within[k], rst, *num[2:], row]
+        out.append(b"".join(parts) + b"}")
+    return b"\n".join(out) + b"\n" if out else b""
+
+
+def summary_line(rows: int, converged: int, reasons: dict[str, int]) -> str:
+    """The one line a run over many targets ends with on stderr."""
+    parts = [f"{rows} rows", f"{converged} converged"] + [f"{name}: {count}" for name, count in sorted(reasons.items())]
+    return "fabrikc: " + ", ".join(parts)

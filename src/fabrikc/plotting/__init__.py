@@ -1,0 +1,27 @@
+"""Pictures of robots, solutions and the reaching phases (matplotlib and plotly: the ``plot`` extra).
+
+Compose your own figures with :func:`draw_robot`, :func:`draw_target`, :func:`draw_chain` and
+:func:`draw_history` on matplotlib axes; or write files with :func:`plot_solution`,
+:func:`animate_phases`, :func:`write_html` and :func:`plot_many`. Importing this module
+does not import matplotlib or plotly: a drawing does, with a message naming the install
+command when they are missing.
+"""
+
+from ._draw import SEGMENT_STYLE, backbone, draw_chain, draw_history, draw_robot, draw_target, result_title
+from ._files import animate_phases, plot_many, plot_solution
+from ._html import HTML_SIZE, write_html
+
+__all__ = [
+    "SEGMENT_STYLE",
+    "backbone",
+    "draw_robot",
+    "draw_target",
+    "draw_history",
+    "draw_chain",
+    "result_title",
+    "plot_solution",
+    "animate_phases",
+    "write_html",
+    "HTML_SIZE",
+    "plot_many",
+]
