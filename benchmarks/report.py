@@ -189,6 +189,26 @@ def _sampling(res: dict[str, Any]) -> list[str]:
     return [f"`fabrikc.random_targets` ({s['targets']:,} targets, median of 5): {rates} targets/s.\n"]
 
 
+def _actuation(res: dict[str, Any]) -> list[str]:
+    a = res["actuation"]
+    return [f"`fabrikc.actuation` on {a['configurations']:,} configurations of a three-segment, nine-tendon robot (median of 5): "
+            f"**{a['per_second']:,.0f} configurations/s** (goal 10,000,000).\n"]
+
+
+def _path(res: dict[str, Any]) -> list[str]:
+    L = ["### Following a path (`fabrikc.solve_path`)\n",
+         "Smooth paths through random configurations (bending vectors and lengths interpolated, about 1 % of their ranges apart), "
+         "from the path's first configuration, every waypoint from the previous solution in one compiled loop. Step: the change "
+         "between consecutive solutions, L∞ in range-normalized bend-vector coordinates, against the path's own largest. Time: the "
+         "loop's wall time per waypoint (median of 5 runs). Goals: every waypoint solved, no jump, largest step at most 2× the "
+         "path's own, at most 10 µs per waypoint.\n",
+         "| robot | waypoints | success | jumps | largest step | path's own | ratio | µs per waypoint |", "|---|---|---|---|---|---|---|---|"]
+    for key, e in res["path"].items():
+        L.append(f"| {key} | {e['waypoints']} | {e['success']:.4f} | {e['jumps']} | {e['largest_step']:.4f} | {e['path_largest_step']:.4f} | "
+                 f"{e['step_ratio']:.2f} | {e['us_per_waypoint']:.1f} |")
+    return L + [""]
+
+
 #: (the results key a section needs, its renderer), in the order of the page.
 SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("random", _random),
@@ -199,6 +219,8 @@ SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("unreachable", _unreachable),
     ("formats", _formats),
     ("sampling", _sampling),
+    ("actuation", _actuation),
+    ("path", _path),
     ("fig5", _fig5),
     ("table4", _table4),
     ("crvis", _crvis),

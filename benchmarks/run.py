@@ -26,6 +26,7 @@ from common import ROOT, machine  # noqa: E402
 from harness import BLOCK, as_json  # noqa: E402
 from report import render  # noqa: E402
 
+import suites_drive as drive  # noqa: E402
 import suites_first as first  # noqa: E402
 import suites_solver as solver  # noqa: E402
 import suites_use as use  # noqa: E402
@@ -50,6 +51,8 @@ def suites(quick: bool) -> dict[str, Callable[[Callable[[str], None]], Any]]:
         "unreachable": lambda say: first.bench_unreachable(n_unreachable, say),
         "formats": lambda say: first.bench_formats(n_rows, say),
         "sampling": lambda say: first.bench_sampling(n_rows, say),
+        "actuation": lambda say: drive.bench_actuation(n_rows, say),
+        "path": lambda say: drive.bench_path(3 if quick else 21, say),
     }
 
 

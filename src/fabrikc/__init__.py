@@ -18,9 +18,12 @@ from typing import TYPE_CHECKING, Any
 from ._errors import FabrikcError, InputError, RobotError
 from ._io import load_configuration, load_robot, robot_from_dict
 from ._model import DEFAULT_MAX_BEND_DEG, Configuration, Robot, Segment, SegmentType
+from ._tendon import Routing, Tendons
 
 if TYPE_CHECKING:
+    from ._actuation import Actuation, TendonColumn, actuation, configuration_from_actuation, tendon_columns
     from ._batch import solve_batch
+    from ._path import PathResult, solve_path, step_sizes
     from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, DIRECTION_TOL, Method
     from ._results import BatchResult, ForwardResult, SolveResult, UnreachableTarget
     from ._sampling import random_configuration, random_configurations, random_targets
@@ -31,6 +34,14 @@ __version__ = "0.1.0"
 
 # name -> the module that defines it, imported at the first access (PEP 562).
 _LAZY = {
+    "actuation": "._actuation",
+    "Actuation": "._actuation",
+    "TendonColumn": "._actuation",
+    "tendon_columns": "._actuation",
+    "configuration_from_actuation": "._actuation",
+    "solve_path": "._path",
+    "PathResult": "._path",
+    "step_sizes": "._path",
     "solve": "._solver",
     "forward": "._solver",
     "solve_batch": "._batch",
@@ -51,6 +62,16 @@ _LAZY = {
 }
 
 __all__ = [
+    "Actuation",
+    "PathResult",
+    "Routing",
+    "TendonColumn",
+    "Tendons",
+    "actuation",
+    "configuration_from_actuation",
+    "solve_path",
+    "step_sizes",
+    "tendon_columns",
     "BatchResult",
     "ChainSnapshot",
     "Configuration",

@@ -17,7 +17,7 @@ from ._options import DEFAULT_MAX_ITER, Method, check_options, is_converged
 from ._results import BatchResult
 from ._solver import initial_array
 
-__all__ = ["BatchResult", "solve_batch"]
+__all__ = ["BatchResult", "solve_batch", "target_rows", "batch_arrays", "batch_result"]
 
 
 def _rows3(value: npt.ArrayLike, what: str) -> np.ndarray:
@@ -28,6 +28,26 @@ def _rows3(value: npt.ArrayLike, what: str) -> np.ndarray:
     if bad.any():
         raise InputError(f"{what} row {int(np.argmax(bad))}: values must be finite")
     return arr
+
+
+def target_rows(positions: npt.ArrayLike, directions: npt.ArrayLike | None) -> np.ndarray:
+    """The kernels' (N, 6) target rows [p*, ẑ*] (ẑ* normalized, zeros without directions),
+    every row checked (rows numbered from 0 in errors)."""
+    pos = _rows3(positions, "positions")
+    n_targets = pos.shape[0]
+    targets = np.zeros((n_targets, 6))
+    targets[:, :3] = pos
+    if directions is not None:
+        dirs = _rows3(directions, "directions")
+        if dirs.shape[0] != n_targets:
+            raise InputError(f"directions has {dirs.shape[0]} rows but positions has {n_targets}")
+        # elementwise, not einsum: einsum's rounding depends on the array's memory layout
+        norms = np.sqrt(dirs[:, 0] * dirs[:, 0] + dirs[:, 1] * dirs[:, 1] + dirs[:, 2] * dirs[:, 2])
+        zero = ~(norms > 1e-12)
+        if zero.any():
+            raise InputError(f"directions row {int(np.argmax(zero))}: must be non-zero")
+        targets[:, 3:] = dirs / norms[:, None]
+    return targets
 
 
 def solve_batch(
@@ -57,32 +77,22 @@ def solve_batch(
     """
     arrays = arrays_of(robot)
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
-    pos = _rows3(positions, "positions")
-    n_targets = pos.shape[0]
-    targets = np.zeros((n_targets, 6))
-    targets[:, :3] = pos
+    targets = target_rows(positions, directions)
+    n_targets = targets.shape[0]
     has_dir = directions is not None
-    if directions is not None:
-        dirs = _rows3(directions, "directions")
-        if dirs.shape[0] != n_targets:
-            raise InputError(f"directions has {dirs.shape[0]} rows but positions has {n_targets}")
-        norms = np.sqrt(np.einsum("ij,ij->i", dirs, dirs))
-        zero = ~(norms > 1e-12)
-        if zero.any():
-            raise InputError(f"directions row {int(np.argmax(zero))}: must be non-zero")
-        targets[:, 3:] = dirs / norms[:, None]
     init = initial_array(robot, initial)
     params = pack_params(has_dir, tol, max_iter, code, initial is None)
     cfg = np.empty((n_targets, robot.n_segments, 3))
     info = np.empty((n_targets, N_INFO))
     if n_targets:
         with compile_notice("batch solver"):
-            solve_many(arrays.blob, targets, init, params, cfg, info)
+            solve_many(arrays.blob, targets, init, params, cfg, info, False)
     return batch_result(robot, cfg, info, tol, method, has_dir)
 
 
-def batch_result(robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, method: str, has_direction: bool) -> BatchResult:
-    """The BatchResult of the kernels' configurations (N, n, 3) and infos (N, N_INFO)."""
+def batch_arrays(cfg: np.ndarray, info: np.ndarray, tol: float) -> dict[str, np.ndarray]:
+    """The per-target arrays of a BatchResult, from the kernels' configurations (N, n, 3) and
+    infos (N, N_INFO), read-only."""
     pos_err = info[:, Info.POS_ERR].copy()
     dir_err = info[:, Info.DIR_ERR].copy()
     limits = info[:, Info.LIMITS_OK] != 0.0
@@ -100,4 +110,9 @@ def batch_result(robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, me
     }
     for arr in arrays.values():
         arr.setflags(write=False)  # a result, read-only like SolveResult's
-    return BatchResult(robot=robot, method=method, has_direction=has_direction, **arrays)
+    return arrays
+
+
+def batch_result(robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, method: str, has_direction: bool) -> BatchResult:
+    """The BatchResult of the kernels' configurations (N, n, 3) and infos (N, N_INFO)."""
+    return BatchResult(robot=robot, method=method, has_direction=has_direction, **batch_arrays(cfg, info, tol))

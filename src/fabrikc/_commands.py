@@ -11,19 +11,22 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, BinaryIO, TextIO
 
+import numpy as np
+
 from ._batch import solve_batch
 from ._errors import InputError
-from ._io import load_configuration, load_robot
+from ._actuation import actuation
+from ._io import load_actuation, load_configuration, load_robot
 from ._model import Robot
-from ._output import csv_chunk, csv_header, dumps, jsonl_chunk, summary_line
+from ._output import Extra, dumps, summary_line
+from ._path import solve_path
+from ._results import BatchResult
+from ._stream import OUTPUT_CHUNK, stream_rows
 from ._solver import forward, solve
-from ._targets import ValidatedTargets, validated_targets
+from ._targets import TargetChunk, ValidatedTargets, validated_targets
 from .cli import EXIT_NOT_CONVERGED, EXIT_OK, UsageError
 
-__all__ = ["COMMANDS", "solve_cmd", "fk", "plot", "bench"]
-
-#: Rows solved and written at a time with --targets (bounded memory, batches big enough).
-OUTPUT_CHUNK = 16384
+__all__ = ["COMMANDS", "solve_cmd", "track", "fk", "plot", "bench"]
 
 
 @contextmanager
@@ -102,57 +105,57 @@ def solve_cmd(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dict[str, Any], args: argparse.Namespace, sink: BinaryIO) -> int:
-    total = targets.rows  # every row checked before anything is written
-    if total == 0:
-        sys.stderr.write(f"fabrikc: {name}: a header and no rows: nothing to solve\n")
-        return EXIT_OK
-    progress = _Progress(total) if sys.stderr.isatty() else None
-    converged = 0
-    reasons: Counter[str] = Counter()
-    if args.format == "csv":
-        sink.write(csv_header(robot, args.degrees))
-    for chunk in targets.chunks(OUTPUT_CHUNK):
-        if args.history:  # histories come from the one-target solver
+    if args.history:  # histories come from the one-target solver, row by row
+        if targets.rows == 0:
+            sys.stderr.write(f"fabrikc: {name}: a header and no rows: nothing to solve\n")
+            return EXIT_OK
+        converged, reasons = 0, Counter[str]()
+        for chunk in targets.chunks(OUTPUT_CHUNK):
             for i in range(chunk.positions.shape[0]):
                 d = None if chunk.directions is None else chunk.directions[i]
                 result = solve(robot, chunk.positions[i], d, history=True, **options)
                 sink.write(dumps({**_solution(result, True, args.degrees), "row": chunk.first_row + i}))
                 converged += result.converged
                 reasons.update([result.reason] if result.reason else [])
-        else:
-            batch = solve_batch(robot, chunk.positions, chunk.directions, **options)
-            write = csv_chunk if args.format == "csv" else jsonl_chunk
-            sink.write(write(batch, chunk.first_row, args.degrees))
-            converged += int(batch.converged.sum())
-            reasons.update(batch.reason_counts())
-        if progress is not None:
-            progress.update(chunk.first_row + chunk.positions.shape[0] - 1)
-    if progress is not None:
-        progress.close()
-    sys.stderr.write(summary_line(total, converged, dict(reasons)) + "\n")
+        sys.stderr.write(summary_line(targets.rows, converged, dict(reasons)) + "\n")
+        return EXIT_OK
+
+    def solve_chunk(chunk: TargetChunk) -> tuple[BatchResult, Extra]:
+        return solve_batch(robot, chunk.positions, chunk.directions, **options), ()
+
+    stream_rows(robot, targets, name, args.format, args.degrees, sink, solve_chunk)
     return EXIT_OK
 
 
-class _Progress:
-    """A one-line progress bar on stderr (only when stderr is a terminal)."""
+def track(args: argparse.Namespace, out: TextIO) -> int:
+    """``fabrikc track``: a path's waypoints in order, each from the previous solution."""
+    robot, initial = _robot_and_start(args)
+    if args.path == "-" and "-" in (args.robot, args.initial):
+        raise UsageError("fabrikc track: only one file can be read from standard input")
+    options = {"tol": args.tol, "max_iter": args.max_iter, "method": args.method, "max_step": args.max_step}
+    names = ["step", "jump"] + (["tendon_step"] if robot.has_tendons else [])
+    start: list[Any] = [initial]  # the last converged solution, carried from chunk to chunk
 
-    def __init__(self, total: int) -> None:
-        self.total = max(total, 1)
+    def solve_chunk(chunk: TargetChunk) -> tuple[BatchResult, Extra]:
+        res = solve_path(robot, chunk.positions, chunk.directions, initial=start[0], **options)
+        done = np.flatnonzero(res.converged)
+        if done.size:
+            start[0] = res.configurations[done[-1]]
+        extra = [("step", res.step), ("jump", res.jump)]
+        return res, extra + ([("tendon_step", res.tendon_step)] if res.tendon_step is not None else [])
 
-    def update(self, done: int) -> None:
-        bar = "#" * int(30 * done / self.total)
-        sys.stderr.write(f"\rfabrikc: [{bar:<30}] {done}/{self.total} targets")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        sys.stderr.write("\n")
+    with validated_targets(args.path) as targets, _output(out, args.out) as sink:
+        stream_rows(robot, targets, args.path, args.format, args.degrees, sink, solve_chunk, names)
+    return EXIT_OK
 
 
 def fk(args: argparse.Namespace, out: TextIO) -> int:
-    if args.robot == "-" and args.config == "-":
+    if (args.config is None) == (args.actuation is None):
+        raise UsageError("fabrikc fk: give a configuration file or --actuation FILE.json (one of them)")
+    if args.robot == "-" and "-" in (args.config, args.actuation):
         raise UsageError("fabrikc fk: only one file can be read from standard input")
     robot = load_robot(args.robot)
-    config = load_configuration(robot, args.config)
+    config = load_configuration(robot, args.config) if args.config is not None else load_actuation(robot, args.actuation)
     frames = forward(robot, config).frames
     tip = frames[-1]
     violations = config.violations()
@@ -167,6 +170,8 @@ def fk(args: argparse.Namespace, out: TextIO) -> int:
             for i, (seg, f) in enumerate(zip(robot.segments, frames[1:]))
         ],
     }
+    if robot.has_tendons:
+        obj["actuation"] = actuation(robot, config).per_segment()
     with _output(out, None) as sink:
         sink.write(dumps(obj))
     return EXIT_OK
@@ -185,6 +190,8 @@ def plot(args: argparse.Namespace, out: TextIO) -> int:
     robot, initial = _robot_and_start(args)
     ext = Path(args.out).suffix.lower()
     options = {"initial": initial, "tol": args.tol, "max_iter": args.max_iter, "method": args.method}
+    if args.path is not None:
+        return _plot_path(args, robot, initial, ext, out)
     if args.targets is not None:
         if args.direction is not None:
             raise UsageError("fabrikc plot: --direction goes with --target; a CSV carries its own directions")
@@ -218,6 +225,31 @@ def plot(args: argparse.Namespace, out: TextIO) -> int:
     return EXIT_OK if args.targets is not None or obj["converged"] else EXIT_NOT_CONVERGED
 
 
+def _plot_path(args: argparse.Namespace, robot: Robot, initial: Any, ext: str, out: TextIO) -> int:
+    """``plot --path``: the path followed waypoint by waypoint, played as a .gif or an .html."""
+    from . import plotting
+
+    if args.direction is not None:
+        raise UsageError("fabrikc plot: --direction goes with --target; a path CSV carries its own directions")
+    if ext not in (".gif", ".html"):
+        raise UsageError(f"fabrikc plot: --path plays a .gif or an .html, got {Path(args.out).name!r}")
+    _writable(args.out)
+    with validated_targets(args.path) as valid:
+        chunks = list(valid.chunks(max(valid.rows, 1)))
+    if not chunks:
+        raise InputError("a header and no rows: nothing to play", source=args.path)
+    chunk = chunks[0]
+    res = solve_path(robot, chunk.positions, chunk.directions, initial=initial, tol=args.tol, max_iter=args.max_iter, method=args.method)
+    if ext == ".gif":
+        plotting.animate_path(res, chunk.positions, args.out)
+    else:
+        plotting.write_path_html(res, chunk.positions, args.out)
+    obj = {"out": args.out, "waypoints": len(res), "converged": int(res.converged.sum()), "jumps": int(res.jump.sum()), "units": robot.units}
+    with _output(out, None) as sink:
+        sink.write(dumps(obj))
+    return EXIT_OK
+
+
 def bench(args: argparse.Namespace, out: TextIO) -> int:
     import importlib.util
 
@@ -235,4 +267,4 @@ def bench(args: argparse.Namespace, out: TextIO) -> int:
 
 
 #: The command of each name (cli.main runs the one given).
-COMMANDS = {"solve": solve_cmd, "fk": fk, "plot": plot, "bench": bench}
+COMMANDS = {"solve": solve_cmd, "track": track, "fk": fk, "plot": plot, "bench": bench}

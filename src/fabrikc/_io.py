@@ -19,15 +19,17 @@ import numpy as np
 from ._errors import InputError, RobotError
 from ._keys import check_keys
 from ._model import Configuration, Robot, Segment, SegmentType
+from ._tendon import Tendons
 
-__all__ = ["load_robot", "robot_from_dict", "load_configuration", "configuration_from_json", "read_text", "STDIN"]
+__all__ = ["load_robot", "robot_from_dict", "load_configuration", "configuration_from_json", "load_actuation", "read_text", "STDIN"]
 
 #: The path that means standard input.
 STDIN = "-"
 
 _TYPES = ", ".join(t.value for t in SegmentType)
 ROBOT_KEYS = ("name", "units", "base_position", "base_rotation", "segments")
-SEGMENT_KEYS = ("type", "length", "max_bend_deg")
+SEGMENT_KEYS = ("type", "length", "max_bend_deg", "tendons")
+TENDON_KEYS = ("count", "radius", "offset_deg", "angles_deg", "routing")
 
 
 def read_text(path: str | os.PathLike[str], what: str, error: type[RobotError] | type[InputError]) -> str:
@@ -93,17 +95,38 @@ def _segment(item: Any, where: str, source: str | None) -> Segment:
         lo, hi = length
     else:
         lo = hi = length
-    try:  # the segment rules live in Segment; here they get the file and the field
-        return Segment(stype, lo, hi, item.get("max_bend_deg"))
+    try:  # the segment rules live in Segment and Tendons; here they get the file and the field
+        tendons = _tendons(item["tendons"], f"{where}.tendons", source) if "tendons" in item else None
+        return Segment(stype, lo, hi, item.get("max_bend_deg"), tendons)
     except RobotError as exc:
+        if exc.source is not None:
+            raise
         raise RobotError(exc.reason, source=source, field=f"{where}.{exc.field}") from None
+
+
+def _tendons(item: Any, where: str, source: str | None) -> Tendons:
+    """A ``[segments.tendons]`` table: ``count`` (+ ``offset_deg``) or ``angles_deg``, ``radius``, ``routing``."""
+    if not isinstance(item, dict):
+        raise RobotError("must be a table ([segments.tendons])", source=source, field=where)
+    check_keys(item, TENDON_KEYS, where, RobotError, source)
+    if "radius" not in item:
+        raise RobotError("missing radius", source=source, field=f"{where}.radius")
+    routing = item.get("routing", "base")
+    if ("count" in item) == ("angles_deg" in item):
+        raise RobotError("give either count (with offset_deg) or angles_deg", source=source, field=where)
+    if "angles_deg" in item:
+        if "offset_deg" in item:
+            raise RobotError("offset_deg goes with count; angles_deg gives every angle", source=source, field=f"{where}.offset_deg")
+        return Tendons(item["angles_deg"], item["radius"], routing)
+    return Tendons.evenly(item["count"], item["radius"], item.get("offset_deg", 0.0), routing)
 
 
 _FORMS = "a list of segment objects, a list of [theta, delta, length] rows, or an object holding a 'configuration'"
 
 #: The keys of a solution object (``fabrikc solve``'s JSON), whose configuration a file may hold.
 SOLUTION_KEYS = ("converged", "reason", "iterations", "position_error", "direction_error", "within_limits", "restarts",
-                 "method", "units", "angle_units", "configuration", "tip", "history", "row", "violations", "frames")
+                 "method", "units", "angle_units", "configuration", "tip", "history", "row", "violations", "frames",
+                 "actuation", "step", "jump", "tendon_step")
 
 
 def configuration_from_json(robot: Robot, data: Any, *, source: str | None = None) -> Configuration:
@@ -156,3 +179,32 @@ def load_configuration(robot: Robot, path: str | os.PathLike[str]) -> Configurat
         raise InputError(f"malformed JSON: {exc}", source=source) from None
     return configuration_from_json(robot, data, source=source)
 
+
+
+ACTUATION_KEYS = ("tendons", "feeds")
+
+
+def load_actuation(robot: Robot, path: str | os.PathLike[str]) -> Configuration:
+    """The configuration that actuator readings in a JSON file put the robot in: an object
+    ``{"tendons": [[...] per segment] or [...], "feeds": [...]}``, or a solution object holding
+    one as ``"actuation"``; ``-`` reads standard input."""
+    from ._actuation import configuration_from_actuation
+
+    source = str(path)
+    text = read_text(path, "actuation file", InputError)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"malformed JSON: {exc.msg} (line {exc.lineno})", source=source) from None
+    if isinstance(data, dict) and "actuation" in data:
+        check_keys(data, SOLUTION_KEYS + ("actuation",), None, InputError, source)
+        data = data["actuation"]
+    if not isinstance(data, dict) or "tendons" not in data:
+        raise InputError('actuation must be an object {"tendons": [...], "feeds": [...]}', source=source)
+    check_keys(data, ACTUATION_KEYS, None, InputError, source)
+    try:
+        return configuration_from_actuation(robot, data["tendons"], data.get("feeds"))
+    except InputError as exc:
+        raise InputError(exc.reason, source=source, location=exc.location) from None
+    except (TypeError, ValueError):
+        raise InputError("tendons and feeds must be numbers", source=source) from None

@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from ._errors import InputError, RobotError
 from ._keys import check_keys
+from ._tendon import Tendons
 
 __all__ = [
     "SegmentType",
@@ -68,6 +69,7 @@ class Segment:
             length. A continuum segment with ``length_min < length_max`` is extensible.
         max_bend_deg: Bending limit on θ in degrees, in (0, 180]; only for
             continuum segments (``None`` for the others).
+        tendons: The tendons ending at this segment's end (continuum segments only), or ``None``.
 
     Build them with :meth:`continuum`, :meth:`rigid` or :meth:`prismatic`.
     """
@@ -76,8 +78,11 @@ class Segment:
     length_min: float
     length_max: float
     max_bend_deg: float | None = None
+    tendons: Tendons | None = None
 
     def __post_init__(self) -> None:
+        if self.tendons is not None and (not isinstance(self.tendons, Tendons) or self.type is not SegmentType.CONTINUUM):
+            raise RobotError("tendons are only allowed on continuum segments (a Tendons value)", field="tendons")
         if not isinstance(self.type, SegmentType):
             raise RobotError(f"unknown segment type {self.type!r}", field="type")
         for name in ("length_min", "length_max"):
@@ -110,11 +115,11 @@ class Segment:
 
     @classmethod
     def continuum(
-        cls, length: float | Sequence[float], max_bend_deg: float | None = None
+        cls, length: float | Sequence[float], max_bend_deg: float | None = None, tendons: Tendons | None = None
     ) -> "Segment":
         """A constant-curvature segment; ``length`` fixed or ``(min, max)`` (extensible)."""
         lo, hi = _length_range(length)
-        return cls(SegmentType.CONTINUUM, lo, hi, max_bend_deg)
+        return cls(SegmentType.CONTINUUM, lo, hi, max_bend_deg, tendons)
 
     @classmethod
     def rigid(cls, length: float) -> "Segment":
@@ -195,6 +200,11 @@ class Robot:
     @property
     def n_segments(self) -> int:
         return len(self.segments)
+
+    @property
+    def has_tendons(self) -> bool:
+        """Whether some segment has tendons (``fabrikc.actuation`` then reports their lengths)."""
+        return any(s.tendons is not None for s in self.segments)
 
     @property
     def mm_per_unit(self) -> float:

@@ -9,11 +9,13 @@ is not finite would be a bug: it raises instead of reaching the output.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
 import orjson
 
+from ._actuation import actuation, tendon_columns
 from ._errors import FabrikcError
 from ._model import Robot, SegmentType
 from ._core.layout import UNREACHABLE_REASONS
@@ -66,7 +68,7 @@ _REASON_TEXT = np.array([r.encode() for r in UNREACHABLE_REASONS.values()], dtyp
 def _flags(batch: BatchResult) -> tuple[list[bytes], list[bytes], list[bytes]]:
     """converged, within_limits and reason of every row, as text (reason empty when converged)."""
     yes_no = np.array([b"false", b"true"], dtype=object)
-    codes = np.zeros(len(batch), dtype=np.int64) if batch.unreachable is None else batch.unreachable.astype(np.int64)
+    codes = batch.unreachable.astype(np.int64)
     reasons = _REASON_TEXT[codes]
     reasons[batch.converged] = b""
     return yes_no[batch.converged.astype(np.int64)].tolist(), yes_no[batch.within_limits.astype(np.int64)].tolist(), reasons.tolist()
@@ -78,18 +80,43 @@ def _angles(batch: BatchResult, degrees: bool) -> tuple[np.ndarray, np.ndarray, 
     return cfg[:, :, 0] * scale, cfg[:, :, 1] * scale, batch.direction_error * scale
 
 
-def csv_header(robot: Robot, degrees: bool) -> bytes:
-    """The CSV header: named columns, angles in radians (or ``_deg``: degrees)."""
+#: Columns after the solution's: (name, values (N,) floats or bools), e.g. a path's step and jump.
+Extra = Sequence[tuple[str, np.ndarray]]
+
+
+def csv_header(robot: Robot, degrees: bool, extra: Sequence[str] = ()) -> bytes:
+    """The CSV header: named columns, angles in radians (or ``_deg``: degrees); then the
+    tendon length changes and feeds of a robot with tendons, then ``extra``."""
     unit = "_deg" if degrees else ""
     cols = ["row", "iterations", "restarts", "converged", "reason", "within_limits", "position_error", f"direction_error{unit}"]
     for i in range(robot.n_segments):
         cols += [f"theta_{i}{unit}", f"delta_{i}{unit}", f"length_{i}"]
-    return (",".join(cols) + "\n").encode()
+    if robot.has_tendons:
+        cols += [f"tendon_{c.segment}_{c.number}" for c in tendon_columns(robot)]
+        cols += [f"feed_{k}" for k, seg in enumerate(robot.segments) if seg.type is SegmentType.PRISMATIC]
+    return (",".join([*cols, *extra]) + "\n").encode()
 
 
-def csv_chunk(batch: BatchResult, first_row: int, degrees: bool) -> bytes:
+def _extra_cells(batch: BatchResult, extra: Extra) -> list[bytes] | None:
+    """Per row, the text of the actuation (robot with tendons) and the extra columns, or None."""
+    blocks = []
+    if batch.robot.has_tendons:
+        act = actuation(batch.robot, batch.configurations)
+        blocks.append(_lines(np.column_stack([act.tendons, act.feeds])))
+    for _name, values in extra:
+        blocks.append(_bool_text(values) if values.dtype == bool else _lines(np.asarray(values, dtype=float)[:, None]))
+    if not blocks:
+        return None
+    return [b",".join(cells) for cells in zip(*blocks)]
+
+
+def _bool_text(values: np.ndarray) -> list[bytes]:
+    return np.array([b"false", b"true"], dtype=object)[values.astype(np.int64)].tolist()  # type: ignore[no-any-return]
+
+
+def csv_chunk(batch: BatchResult, first_row: int, degrees: bool, extra: Extra = ()) -> bytes:
     """The CSV rows of a batch chunk, numbered from ``first_row``; an empty direction_error
-    for targets without a direction."""
+    for targets without a direction; the columns of :func:`csv_header`."""
     theta, delta, dir_err = _angles(batch, degrees)
     n = batch.configurations.shape[1]
     cfg = np.stack([theta, delta, batch.configurations[:, :, 2]], axis=2).reshape(len(batch), 3 * n)
@@ -102,6 +129,9 @@ def csv_chunk(batch: BatchResult, first_row: int, degrees: bool) -> bytes:
         errs = _lines(batch.position_error[:, None])
         rest = _lines(cfg)
         lines = [b",".join(cells) for cells in zip(ints, conv, reasons, within, errs, [b""] * len(batch), rest)]
+    more = _extra_cells(batch, extra)
+    if more is not None:
+        lines = [a + b"," + b for a, b in zip(lines, more)]
     return b"\n".join(lines) + b"\n" if lines else b""
 
 
@@ -116,12 +146,37 @@ def _jsonl_template(robot: Robot, method: str, degrees: bool) -> list[bytes]:
         pieces.append((opening if i == 0 else b"},") + b'{"type":"' + seg.type.value.encode() + b'","length":')
         if seg.type is SegmentType.CONTINUUM:
             pieces += [b',"theta":', b',"delta":']
-    pieces += [b'}],"tip":{"position":[', b",", b",", b'],"direction":[', b",", b",", b']},"row":']
+    pieces += [b'}],"tip":{"position":[', b",", b",", b'],"direction":[', b",", b",", b"]}", b',"row":']
     return pieces
 
 
-def jsonl_chunk(batch: BatchResult, first_row: int, degrees: bool) -> bytes:
-    """The JSON Lines of a batch chunk (one solution object per line with its ``row``)."""
+def _extra_json(batch: BatchResult, extra: Extra) -> list[bytes] | None:
+    """Per row, the JSON members after the solution object's own (``"actuation"`` of a robot
+    with tendons, then ``extra``), each row's text starting with a comma; or None."""
+    parts = []
+    if batch.robot.has_tendons:
+        act = actuation(batch.robot, batch.configurations)
+        cols = tendon_columns(batch.robot)
+        seg = [c.segment for c in cols]
+        rows = []
+        for tendons, feeds in zip(act.tendons.tolist(), act.feeds.tolist()):
+            per: list[list[float]] = [[] for _ in batch.robot.segments]
+            for k, v in zip(seg, tendons):
+                per[k].append(v)
+            rows.append(b',"actuation":' + orjson.dumps({"tendons": per, "feeds": feeds}))
+        parts.append(rows)
+    for name, values in extra:
+        text = _bool_text(values) if values.dtype == bool else _lines(np.asarray(values, dtype=float)[:, None])
+        key = b',"' + name.encode() + b'":'
+        parts.append([key + t for t in text])
+    if not parts:
+        return None
+    return [b"".join(cells) for cells in zip(*parts)]
+
+
+def jsonl_chunk(batch: BatchResult, first_row: int, degrees: bool, extra: Extra = ()) -> bytes:
+    """The JSON Lines of a batch chunk (one solution object per line, then the actuation of a
+    robot with tendons, ``extra`` and the ``row``)."""
     robot = batch.robot
     theta, delta, dir_err = _angles(batch, degrees)
     cols = [batch.position_error, dir_err]
@@ -136,13 +191,14 @@ def jsonl_chunk(batch: BatchResult, first_row: int, degrees: bool) -> bytes:
     reasons = [b'"' + r + b'"' if r else b"null" for r in reasons]
     parts = [b""] * (2 * len(pieces))
     parts[0::2] = pieces
+    more = _extra_json(batch, extra) or [b""] * len(nums)
     out = []
     for k in range(len(nums)):
         its, rst, row = ints[k].split(b",")
         num = nums[k].split(b",")
         if not batch.has_direction:
             num[1] = b"null"
-        parts[1::2] = [conv[k], reasons[k], its, num[0], num[1], within[k], rst, *num[2:], row]
+        parts[1::2] = [conv[k], reasons[k], its, num[0], num[1], within[k], rst, *num[2:], more[k], row]
         out.append(b"".join(parts) + b"}")
     return b"\n".join(out) + b"\n" if out else b""
 

@@ -8,6 +8,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from ._actuation import actuation
 from ._core.layout import UNREACHABLE_REASONS, Info, Unreachable, output_configuration, output_history
 from ._errors import FabrikcError
 from ._model import Configuration, Robot
@@ -58,7 +59,7 @@ def solution_object(
 ) -> dict[str, Any]:
     """The CLI's JSON solution object (one place for its fields, single and batch).
     ``direction_error`` is None (JSON null) for a target without a direction."""
-    return {
+    obj: dict[str, Any] = {
         "converged": bool(converged),
         "reason": reason,
         "iterations": int(iterations),
@@ -72,6 +73,9 @@ def solution_object(
         "configuration": configuration.to_list(),
         "tip": {"position": tip_position.tolist(), "direction": tip_direction.tolist()},
     }
+    if configuration.robot.has_tendons:
+        obj["actuation"] = actuation(configuration.robot, configuration).per_segment()
+    return obj
 
 
 def reason_of(converged: bool, unreachable: float) -> str | None:
@@ -221,15 +225,15 @@ class BatchResult:
     tip_positions: np.ndarray
     tip_directions: np.ndarray
     method: str
-    unreachable: np.ndarray | None = None  # (N,) layout.Unreachable codes
-    has_direction: bool = True
+    unreachable: np.ndarray  # (N,) layout.Unreachable codes
+    has_direction: bool
 
     def __len__(self) -> int:
         return int(self.converged.shape[0])
 
     def reason(self, i: int) -> str | None:
         """As :attr:`SolveResult.reason`, for target ``i``."""
-        return reason_of(bool(self.converged[i]), 0 if self.unreachable is None else self.unreachable[i])
+        return reason_of(bool(self.converged[i]), self.unreachable[i])
 
     @property
     def reasons(self) -> list[str | None]:
@@ -238,7 +242,7 @@ class BatchResult:
 
     def reason_counts(self) -> dict[str, int]:
         """How many targets did not converge, by :meth:`reason` (the reasons that occur)."""
-        codes = np.zeros(len(self), dtype=np.int64) if self.unreachable is None else self.unreachable.astype(np.int64)
+        codes = self.unreachable.astype(np.int64)
         counts = np.bincount(codes[~self.converged], minlength=len(UNREACHABLE_REASONS))
         return {UNREACHABLE_REASONS[Unreachable(code)]: int(k) for code, k in enumerate(counts) if k}
 

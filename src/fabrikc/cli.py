@@ -61,13 +61,17 @@ def _count(text: str) -> int:
     return value
 
 
-def _add_target_options(p: argparse.ArgumentParser, targets_help: str, methods: Sequence[str]) -> None:
-    """The robot, target and solver options shared by ``solve`` and ``plot``."""
+def _add_target_options(p: argparse.ArgumentParser, targets_help: str, methods: Sequence[str], path_help: str | None = None) -> None:
+    """The robot, target and solver options shared by ``solve``, ``plot`` and ``track``."""
     p.add_argument("robot", help="robot file (TOML; - reads standard input)")
     group = p.add_mutually_exclusive_group(required=True)
-    group.add_argument("--target", nargs=3, type=_finite_float, metavar=("X", "Y", "Z"), help="tip position")
-    group.add_argument("--targets", metavar="FILE.csv", help=targets_help)
-    p.add_argument("--direction", nargs=3, type=_finite_float, metavar=("DX", "DY", "DZ"), help="tip direction (omit: free)")
+    if path_help is None or targets_help:
+        group.add_argument("--target", nargs=3, type=_finite_float, metavar=("X", "Y", "Z"), help="tip position")
+        group.add_argument("--targets", metavar="FILE.csv", help=targets_help)
+    if path_help is not None:
+        group.add_argument("--path", metavar="FILE.csv", help=path_help)
+    if targets_help:
+        p.add_argument("--direction", nargs=3, type=_finite_float, metavar=("DX", "DY", "DZ"), help="tip direction (omit: free)")
     p.add_argument("--initial", metavar="CONFIG.json",
                    help="start configuration (default: straight, its variable lengths fitted to the target's distance)")
     p.add_argument("--tol", type=_positive_float, default=None,
@@ -91,14 +95,25 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--out", metavar="FILE", help="write the output to FILE instead of standard output")
     p_solve.add_argument("--degrees", action="store_true", help="angles (theta, delta, direction error) in degrees")
 
+    p_track = sub.add_parser("track", help="follow a path: every waypoint from the previous solution; prints JSON Lines (or CSV)")
+    _add_target_options(p_track, "", METHODS, "waypoints, CSV with header x,y,z,dx,dy,dz or x,y,z (- reads standard input)")
+    p_track.add_argument("--max-step", type=_positive_float, default=None,
+                         help="a larger change between waypoints is a jump (range-normalized bend vector; default 0.1)")
+    p_track.add_argument("--format", choices=FORMATS, default="jsonl", help="JSON Lines (default) or CSV")
+    p_track.add_argument("--out", metavar="FILE", help="write the output to FILE instead of standard output")
+    p_track.add_argument("--degrees", action="store_true", help="angles (theta, delta, direction error) in degrees")
+
     p_plot = sub.add_parser("plot", help="solve and draw: .png/.svg (shape + convergence), .gif (the phases), .html (3D view)")
-    _add_target_options(p_plot, "many targets, solutions overlaid (.png, .svg or .html)", ("fabrikc", "paper"))
+    _add_target_options(p_plot, "many targets, solutions overlaid (.png, .svg or .html)", ("fabrikc", "paper"),
+                        "a path followed waypoint by waypoint, played (.gif or .html)")
     p_plot.add_argument("--out", required=True, metavar="FILE", help="output: .png, .svg, .gif or .html")
 
     p_fk = sub.add_parser("fk", help="forward kinematics of a configuration, with its limits checked; prints JSON")
     p_fk.add_argument("robot", help="robot file (TOML; - reads standard input)")
-    p_fk.add_argument("config", metavar="CONFIG.json",
+    p_fk.add_argument("config", metavar="CONFIG.json", nargs="?",
                       help="configuration: a solution object, its 'configuration' list, or [[theta, delta, length], ...] (- reads standard input)")
+    p_fk.add_argument("--actuation", metavar="FILE.json",
+                      help='actuator readings instead of a configuration: {"tendons": [[...], ...], "feeds": [...]} (- reads standard input)')
 
     p_bench = sub.add_parser("bench", help="run the benchmarks (benchmarks/ in a source checkout); writes results.json and BENCHMARKS.md")
     p_bench.add_argument("--quick", action="store_true", help="small sets: a smoke run of a few minutes")

@@ -21,7 +21,7 @@ from .baselines import baseline_space, solve_baseline
 from .geometry import forward_frames
 from .chain import angles_from_chain, cfg_from_params, topology
 from .constraints import limits_of
-from .layout import N_INFO, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, MethodCode, Param, read_blob, read_params, read_snapshot, write_info
+from .layout import DIRECTION_TOL, N_INFO, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, MethodCode, Param, read_blob, read_params, read_snapshot, write_info
 from .paper import paper_space, solve_paper
 from .problem import Outputs, Problem, Records, problem_of, scaled_norm
 from .strategy import fabrikc_space, solve_fabrikc
@@ -245,15 +245,28 @@ def trace_one(blob: Array, values: Array, start: Array, params: Array, hist: Arr
 
 
 @parallel_kernel
-def solve_many(blob: Array, targets: Array, start: Array, params: Array, cfg_out: Array, info_out: Array) -> None:
-    """Solve checked targets (N, 6) in parallel over numba's threads into cfg_out (N, n, 3),
-    info_out (N, N_INFO)."""
+def solve_many(blob: Array, targets: Array, start: Array, params: Array, cfg_out: Array, info_out: Array, chained: bool) -> None:
+    """Solve checked targets (N, 6) into cfg_out (N, n, 3), info_out (N, N_INFO): in parallel
+    over numba's threads, each from ``start``; or, ``chained``, in order, each from the last
+    converged solution before it (a path, as a control loop follows it: until one converges,
+    from ``start`` as params say). One kernel for both: each entry compiles the whole solver."""
     base, table = read_blob(blob)
     hist = np.empty(0)
     trace = np.empty((0, 1))
     steps = np.empty((0, table.shape[0], 3))
-    for j in prange(targets.shape[0]):
-        _solve_row(table, base, targets[j], start, params, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
+    if not chained:
+        for j in prange(targets.shape[0]):
+            _solve_row(table, base, targets[j], start, params, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
+        return
+    current = start.copy()
+    given = params.copy()
+    tol = params[Param.TOL]
+    for j in range(targets.shape[0]):
+        _solve_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
+        info = info_out[j]
+        if info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0:  # _options.is_converged
+            current[:, :] = cfg_out[j]
+            given[Param.DEFAULT_START] = 0.0
 
 
 @kernel

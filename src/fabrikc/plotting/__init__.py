@@ -8,8 +8,8 @@ command when they are missing.
 """
 
 from ._draw import SEGMENT_STYLE, backbone, draw_chain, draw_history, draw_robot, draw_target, result_title
-from ._files import animate_phases, plot_many, plot_solution
-from ._html import HTML_SIZE, write_html
+from ._files import animate_path, animate_phases, plot_many, plot_solution
+from ._html import HTML_SIZE, write_html, write_path_html
 
 __all__ = [
     "SEGMENT_STYLE",
@@ -22,6 +22,8 @@ __all__ = [
     "plot_solution",
     "animate_phases",
     "write_html",
+    "write_path_html",
+    "animate_path",
     "HTML_SIZE",
     "plot_many",
 ]

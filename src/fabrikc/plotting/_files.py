@@ -19,7 +19,7 @@ from .._trace import Trace
 from ._draw import SEGMENT_STYLE, backbone, draw_chain, draw_history, draw_robot, draw_target, equal_axes, mpl, result_title
 from ._html import write_html
 
-__all__ = ["plot_solution", "animate_phases", "plot_many", "check_ext"]
+__all__ = ["plot_solution", "animate_phases", "animate_path", "plot_many", "check_ext", "frame_indices"]
 
 
 def _figure(width: float, height: float) -> Any:
@@ -90,6 +90,42 @@ def animate_phases(trace: Trace, path: str | os.PathLike[str], *, fps: float = 3
     anim = FuncAnimation(fig, frame, frames=n_frames, interval=1000.0 / fps)
     anim.save(str(path), writer=PillowWriter(fps=fps))  # type: ignore[arg-type]  # a float rate works
     return n_frames
+
+
+def frame_indices(count: int, max_frames: int) -> np.ndarray:
+    """At most ``max_frames`` indices spread evenly over ``count`` waypoints, the last included."""
+    if count <= max_frames:
+        return np.arange(count)
+    return np.unique(np.linspace(0, count - 1, max_frames).round().astype(np.int64))
+
+
+def animate_path(result: Any, positions: npt.ArrayLike, path: str | os.PathLike[str], *, max_frames: int = 60, fps: float = 10.0) -> int:
+    """Write a .gif of a path followed waypoint by waypoint (a :class:`~fabrikc.PathResult`):
+    the robot at each shown waypoint, the waypoints as a line, the ones passed in colour.
+    Returns the number of frames (at most ``max_frames``, spread over the path)."""
+    check_ext(path, (".gif",))
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    robot = result.robot
+    P = np.asarray(positions, dtype=float)
+    fig = _figure(7.0, 7.0)
+    ax = fig.add_subplot(projection="3d")
+    shown = frame_indices(len(result), max_frames)
+    allp = np.vstack([P] + [q for i in shown for _, q in backbone(robot, result.configuration(int(i)))])
+
+    def frame(k: int) -> None:
+        i = int(shown[k])
+        ax.cla()
+        ax.plot(P[:, 0], P[:, 1], P[:, 2], color="0.7", linewidth=1)
+        ax.plot(P[: i + 1, 0], P[: i + 1, 1], P[: i + 1, 2], color="crimson", linewidth=1.5)
+        draw_robot(ax, robot, result.configuration(i), frames=False, alpha=1.0 if result.converged[i] else 0.3)
+        equal_axes(ax, allp, robot.units)
+        state = "jump" if result.jump[i] else ("converged" if result.converged[i] else result.reason(i))
+        ax.set_title(f"waypoint {i + 1}/{len(result)}: {state}, error {result.position_error[i]:.2g} {robot.units}", fontsize=10)
+
+    anim = FuncAnimation(fig, frame, frames=len(shown), interval=1000.0 / fps)
+    anim.save(str(path), writer=PillowWriter(fps=fps))  # type: ignore[arg-type]  # a float rate works
+    return len(shown)
 
 
 def plot_many(

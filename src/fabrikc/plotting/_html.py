@@ -14,7 +14,7 @@ from .._errors import InputError
 from .._model import Robot, SegmentType
 from ._draw import SEGMENT_STYLE, backbone, install_hint
 
-__all__ = ["write_html", "HTML_SIZE"]
+__all__ = ["write_html", "write_path_html", "HTML_SIZE"]
 
 #: The view's size in pixels, which its camera frames the robot for.
 HTML_SIZE = (1200, 900)
@@ -85,3 +85,38 @@ def _plotly_color(name: str) -> str:
     return to_hex(name)
 
 
+
+
+def write_path_html(result: Any, positions: npt.ArrayLike, path: str | os.PathLike[str], *, max_frames: int = 200) -> int:
+    """Write a self-contained .html that plays a path (a :class:`~fabrikc.PathResult`): the
+    robot at each shown waypoint (a slider and a play button), the waypoints as a line.
+    Returns the number of frames (at most ``max_frames``, spread over the path)."""
+    if Path(path).suffix.lower() != ".html":
+        raise InputError(f"output must end in .html, got {Path(path).name!r}", location="--out")
+    try:
+        import plotly.graph_objects as go
+    except ImportError:  # pragma: no cover
+        raise InputError(f"the .html view needs plotly: {install_hint()}") from None
+    robot = result.robot
+    P = np.asarray(positions, dtype=float)
+    count = len(result)
+    shown = np.arange(count) if count <= max_frames else np.unique(np.linspace(0, count - 1, max_frames).round().astype(np.int64))
+
+    def robot_trace(i: int) -> Any:
+        pts = np.vstack([q for _, q in backbone(robot, result.configuration(int(i)))])
+        return go.Scatter3d(x=pts[:, 0], y=pts[:, 1], z=pts[:, 2], mode="lines", name="robot", line={"color": "#1f77b4", "width": 8})
+
+    line = go.Scatter3d(x=P[:, 0], y=P[:, 1], z=P[:, 2], mode="lines", name="path", line={"color": "crimson", "width": 3})
+    frames = [go.Frame(data=[robot_trace(i)], traces=[1], name=str(int(i))) for i in shown]
+    fig = go.Figure(data=[line, robot_trace(int(shown[0]))], frames=frames)
+    allp = np.vstack([P] + [q for i in shown for _, q in backbone(robot, result.configuration(int(i)))])
+    steps = [{"args": [[str(int(i))], {"frame": {"duration": 0, "redraw": True}, "mode": "immediate"}], "label": str(int(i) + 1), "method": "animate"}
+             for i in shown]
+    play = {"type": "buttons", "showactive": False, "x": 0.05, "y": 0.05,
+            "buttons": [{"label": "play", "method": "animate", "args": [None, {"frame": {"duration": 40, "redraw": True}, "fromcurrent": True}]}]}
+    title = f"{robot.name or 'robot'}: {int(result.converged.sum())}/{count} waypoints solved, {int(result.jump.sum())} jumps"
+    fig.update_layout(scene=_scene(allp, robot.units), title=title, width=HTML_SIZE[0], height=HTML_SIZE[1],
+                      margin={"l": 10, "r": 10, "t": 50, "b": 10}, updatemenus=[play],
+                      sliders=[{"steps": steps, "currentvalue": {"prefix": "waypoint "}}])
+    fig.write_html(str(path), include_plotlyjs=True, full_html=True, auto_play=False)
+    return len(shown)

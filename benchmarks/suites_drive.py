@@ -1,0 +1,91 @@
+"""Suites of driving a robot: tendon actuation in batch, and following paths waypoint by
+waypoint (``fabrikc.solve_path``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+import fabrikc
+from common import EXAMPLES, five_segment_arm, verified
+from harness import interleave
+
+#: The goals of issue 15.
+ACTUATION_GOAL_PER_S = 1e7
+PATH_GOAL_US = 10.0
+
+
+def nine_tendon_arm() -> fabrikc.Robot:
+    """Three 40 mm continuum segments, three tendons each at 3 mm (the usual routing)."""
+    return fabrikc.Robot(tuple(fabrikc.Segment.continuum(40.0, 120.0, fabrikc.Tendons.evenly(3, 3.0, offset_deg=40.0 * k))
+                               for k in range(3)), name="three-segment, nine tendons")
+
+
+@dataclass(frozen=True)
+class ActuationRate:
+    configurations: int
+    per_second: float
+    runs_s: list[float]
+
+
+def bench_actuation(n, report) -> ActuationRate:
+    """``fabrikc.actuation`` on a batch of (n, 3, 3) configurations (median of 5 runs)."""
+    robot = nine_tendon_arm()
+    cfgs = fabrikc.random_configurations(robot, n, np.random.default_rng(13))
+    run = interleave({"actuation": lambda: fabrikc.actuation(robot, cfgs)}, rounds=5, warm=lambda _m: fabrikc.actuation(robot, cfgs[:8]))["actuation"]
+    rate = n / run.median_s
+    report(f"actuation: {rate:,.0f} configurations/s ({robot.name})")
+    return ActuationRate(n, rate, run.runs_s)
+
+
+def smooth_path(robot, n_waypoints, steps, rng):
+    """Configurations along a smooth path: bending vectors θ(cos δ, sin δ) and lengths
+    interpolated between random configurations, ``steps`` poses between two."""
+    cont = np.array([s.type is fabrikc.SegmentType.CONTINUUM for s in robot.segments])
+    ways = fabrikc.random_configurations(robot, n_waypoints, rng)
+    out = []
+    for a, b in zip(ways[:-1], ways[1:]):
+        va = a[:, 0:1] * np.stack([np.cos(a[:, 1]), np.sin(a[:, 1])], 1)
+        vb = b[:, 0:1] * np.stack([np.cos(b[:, 1]), np.sin(b[:, 1])], 1)
+        for s in np.arange(steps) / steps:
+            v = (1 - s) * va + s * vb
+            out.append(np.stack([np.where(cont, np.hypot(v[:, 0], v[:, 1]), 0.0), np.arctan2(v[:, 1], v[:, 0]), (1 - s) * a[:, 2] + s * b[:, 2]], 1))
+    return np.array(out)
+
+
+@dataclass(frozen=True)
+class PathRow:
+    waypoints: int
+    success: float
+    jumps: int
+    largest_step: float
+    path_largest_step: float
+    step_ratio: float
+    us_per_waypoint: float
+    runs_s: list[float]
+
+
+def bench_path(n_waypoints, report) -> dict[str, PathRow]:
+    """Smooth paths (1 % of the ranges apart) solved by ``solve_path`` from the path's first
+    configuration: success (independent check), jumps (every one false: the path is smooth),
+    the largest step against the path's own, and the time per waypoint (one compiled loop over
+    the whole path: total time / waypoints, median of 5 runs)."""
+    out = {}
+    robots = {"case1": fabrikc.load_robot(EXAMPLES / "case1.toml"), "case2": fabrikc.load_robot(EXAMPLES / "case2.toml"),
+              "five-segment": five_segment_arm(), "nine-tendon": nine_tendon_arm()}
+    for name, robot in robots.items():
+        cfgs = smooth_path(robot, n_waypoints, 100, np.random.default_rng(19))
+        tips = [fabrikc.forward(robot, c) for c in cfgs]
+        P = np.array([t.tip_position for t in tips])
+        Z = np.array([t.tip_direction for t in tips])
+        run = interleave({name: lambda r=robot, p=P, z=Z, c=cfgs: fabrikc.solve_path(r, p, z, initial=c[0])}, rounds=5,
+                         warm=lambda _m, r=robot, p=P, z=Z: fabrikc.solve_path(r, p[:4], z[:4]))[name]
+        res = run.result
+        ok = verified(robot, res.configurations, P, Z)
+        own = float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())
+        row = PathRow(len(P), float(ok.mean()), int(res.jump.sum()), float(res.step.max()), own, float(res.step.max()) / own,
+                      1e6 * run.median_s / len(P), run.runs_s)
+        out[name] = row
+        report(f"path {name}: success {row.success:.4f}, jumps {row.jumps}, step ratio {row.step_ratio:.2f}, {row.us_per_waypoint:.1f} us/waypoint")
+    return out

@@ -1,0 +1,137 @@
+"""Following a path: every waypoint solved from the previous solution, as a control loop does.
+
+The waypoints are solved in order in one compiled loop (``_core.entry.solve_many``, chained); each
+starts from the last converged solution before it. The change between consecutive solutions
+is measured in range-normalized bend-vector coordinates (:func:`step_sizes`), and a change
+larger than ``max_step`` is reported as a jump: the solution branch the robot was on ended
+there, and following the path means a sudden change of shape.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ._actuation import actuation
+from ._batch import batch_arrays, target_rows
+from ._compiled import arrays_of
+from ._core._jit import compile_notice
+from ._core.entry import solve_many
+from ._core.layout import N_INFO, pack_params
+from ._errors import InputError
+from ._model import Robot, SegmentType
+from ._options import DEFAULT_MAX_ITER, Method, check_options
+from ._results import BatchResult
+from ._solver import initial_array
+
+__all__ = ["PathResult", "solve_path", "step_sizes", "DEFAULT_MAX_STEP"]
+
+#: A waypoint whose solution moved by more than this (a tenth of every range) is a jump.
+DEFAULT_MAX_STEP = 0.1
+
+
+@dataclass(frozen=True)
+class PathResult(BatchResult):
+    """The solutions of a path's waypoints (as :class:`BatchResult`, one row per waypoint) and:
+
+    Attributes:
+        step: (N,) the change from the previous solution (or the start), L∞ in bend-vector
+            coordinates normalized by the ranges: θ (cos δ, sin δ) / max_bend of every
+            continuum segment and every variable length / its range (:func:`step_sizes`).
+        jump: (N,) bool, ``step > max_step``: the robot would have to change shape suddenly.
+        max_step: The threshold of ``jump``.
+        tendon_step: (N,) L∞ change of the tendon lengths, robot units; None without tendons.
+    """
+
+    step: np.ndarray
+    jump: np.ndarray
+    max_step: float
+    tendon_step: np.ndarray | None
+
+
+def _scales(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Per segment: 1 / max_bend (0 for straight ones) and 1 / length range (0 for fixed ones)."""
+    bend = np.array([1.0 / s.max_bend if s.type is SegmentType.CONTINUUM else 0.0 for s in robot.segments])
+    length = np.array([0.0 if s.fixed_length else 1.0 / (s.length_max - s.length_min) for s in robot.segments])
+    return bend, length
+
+
+def step_sizes(robot: Robot, before: npt.ArrayLike, after: npt.ArrayLike) -> np.ndarray:
+    """L∞ change from configurations ``before`` to ``after`` ((..., n, 3) each) in bend-vector
+    coordinates normalized by the ranges: 1 is a whole bending limit or a whole length range.
+    The bend vector θ (cos δ, sin δ) is smooth through the straight shape, so neither δ's
+    wrap-around nor its arbitrary value at θ = 0 counts as a change."""
+    a = np.asarray(before, dtype=float)
+    b = np.asarray(after, dtype=float)
+    bend, length = _scales(robot)
+    du = b[..., 0] * np.cos(b[..., 1]) - a[..., 0] * np.cos(a[..., 1])
+    dv = b[..., 0] * np.sin(b[..., 1]) - a[..., 0] * np.sin(a[..., 1])
+    dl = (b[..., 2] - a[..., 2]) * length
+    step: np.ndarray = np.maximum(np.maximum(np.abs(du * bend), np.abs(dv * bend)), np.abs(dl)).max(axis=-1)
+    return step
+
+
+def solve_path(
+    robot: Robot,
+    positions: npt.ArrayLike,
+    directions: npt.ArrayLike | None = None,
+    *,
+    initial: Any = None,
+    max_step: float | None = None,
+    tol: float | None = None,
+    max_iter: int = DEFAULT_MAX_ITER,
+    method: Method = "fabrikc",
+) -> PathResult:
+    """Solve the waypoints of a path in order, each from the last converged solution before it.
+
+    Args:
+        robot: The robot.
+        positions: (N, 3) waypoint tip positions, robot units.
+        directions: (N, 3) tip directions, or ``None`` for position-only waypoints.
+        initial: The robot's configuration before the first waypoint (default: the first
+            waypoint is solved from the default start, as by :func:`~fabrikc.solve`).
+        max_step: The largest :func:`step_sizes` change that is not a jump (default
+            :data:`DEFAULT_MAX_STEP`).
+        tol, max_iter, method: As for :func:`~fabrikc.solve`, for every waypoint.
+    """
+    arrays = arrays_of(robot)
+    tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
+    limit = DEFAULT_MAX_STEP if max_step is None else float(max_step)
+    if not limit > 0.0 or not np.isfinite(limit):
+        raise InputError(f"max_step must be a positive number, got {max_step!r}", location="max_step")
+    targets = target_rows(positions, directions)
+    start = initial_array(robot, initial)
+    n = targets.shape[0]
+    cfg = np.empty((n, robot.n_segments, 3))
+    info = np.empty((n, N_INFO))
+    if n:
+        with compile_notice("batch solver"):
+            solve_many(arrays.blob, targets, start, pack_params(directions is not None, tol, max_iter, code, initial is None), cfg, info, True)
+    fields = batch_arrays(cfg, info, tol)
+    before = _previous(cfg, fields["converged"], start, initial is not None)
+    step = step_sizes(robot, before, cfg)
+    tendon_step = None
+    if robot.has_tendons:
+        tendon_step = np.abs(actuation(robot, cfg).tendons - actuation(robot, before).tendons).max(axis=-1, initial=0.0)
+        tendon_step.setflags(write=False)
+    jump = step > limit
+    for arr in (step, jump):
+        arr.setflags(write=False)
+    return PathResult(robot=robot, method=method, has_direction=directions is not None, step=step, jump=jump, max_step=limit,
+                      tendon_step=tendon_step, **fields)
+
+
+def _previous(cfg: np.ndarray, converged: np.ndarray, start: np.ndarray, has_start: bool) -> np.ndarray:
+    """The configuration each waypoint started from: the last converged solution before it,
+    else the start (a waypoint with neither compares with itself: no step)."""
+    n = cfg.shape[0]
+    last = np.maximum.accumulate(np.where(converged, np.arange(n), -1)) if n else np.zeros(0, dtype=np.int64)
+    prev = np.concatenate([[-1], last[:-1]]).astype(np.int64) if n else last
+    before = cfg[np.maximum(prev, 0)]
+    none = prev < 0
+    before[none] = start if has_start else cfg[none]
+    out: np.ndarray = before
+    return out

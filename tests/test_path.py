@@ -1,0 +1,161 @@
+"""Following a path: solve_path against one solve per waypoint, steps and jumps, the track
+command streamed in chunks, and the path's pictures (issue 15)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+
+import fabrikc
+import fabrikc._stream
+from benchmarks._reference import tip_poses
+from fabrikc import InputError
+from fabrikc.cli import main
+
+from .conftest import EXAMPLES
+
+CASE1 = str(EXAMPLES / "case1.toml")
+CASE2 = str(EXAMPLES / "case2.toml")
+
+
+def smooth_path(robot, n_waypoints, steps, rng):
+    """Configurations along a smooth path (bending vectors and lengths interpolated between
+    random configurations, ``steps`` poses apart) and their tip poses."""
+    cont = np.array([s.type is fabrikc.SegmentType.CONTINUUM for s in robot.segments])
+    ways = fabrikc.random_configurations(robot, n_waypoints, rng)
+    cfgs = []
+    for a, b in zip(ways[:-1], ways[1:]):
+        va = a[:, 0:1] * np.stack([np.cos(a[:, 1]), np.sin(a[:, 1])], 1)
+        vb = b[:, 0:1] * np.stack([np.cos(b[:, 1]), np.sin(b[:, 1])], 1)
+        for s in np.arange(steps) / steps:
+            v = (1 - s) * va + s * vb
+            cfgs.append(np.stack([np.where(cont, np.hypot(v[:, 0], v[:, 1]), 0.0), np.arctan2(v[:, 1], v[:, 0]), (1 - s) * a[:, 2] + s * b[:, 2]], 1))
+    cfgs = np.array(cfgs)
+    p, z = tip_poses(robot, cfgs)
+    return cfgs, p, z
+
+
+def _csv(path, positions, directions):
+    rows = ["x,y,z,dx,dy,dz"] + [",".join(map(repr, [*p, *d])) for p, d in zip(positions.tolist(), directions.tolist())]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def test_a_smooth_path_is_followed_without_jumps(case2):
+    cfgs, P, Z = smooth_path(case2, 6, 100, np.random.default_rng(1))
+    res = fabrikc.solve_path(case2, P, Z, initial=cfgs[0])
+    assert res.converged.all() and not res.jump.any() and res.restarts.max() == 0
+    p, z = tip_poses(case2, res.configurations)
+    assert np.abs(p - P).max() <= 1e-3
+    # case 2 has five variables for a five-number pose: the solution is the path's own shape
+    own = fabrikc.step_sizes(case2, cfgs[:-1], cfgs[1:])
+    assert res.step.max() <= 2 * own.max()
+    assert res.step[0] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_each_waypoint_starts_from_the_previous_solution(case1):
+    _cfgs, P, Z = smooth_path(case1, 3, 40, np.random.default_rng(2))
+    res = fabrikc.solve_path(case1, P, Z)
+    previous = None
+    for i in range(len(P)):
+        one = fabrikc.solve(case1, P[i], Z[i], initial=previous)
+        assert one.converged == bool(res.converged[i]) and one.iterations == res.iterations[i]
+        assert np.abs(one.configuration.as_array() - res.configurations[i]).max() <= 1e-9
+        previous = one if one.converged else previous
+    assert not res.jump.any() and res.converged.all()
+    # the first waypoint, from the default start, has no step; each later one its change
+    assert res.step[0] == 0.0
+    assert np.allclose(res.step[1:], fabrikc.step_sizes(case1, res.configurations[:-1], res.configurations[1:]))
+
+
+def test_a_jump_is_reported(case1):
+    _cfgs, P, Z = smooth_path(case1, 2, 20, np.random.default_rng(3))
+    _cfgs2, P2, Z2 = smooth_path(case1, 2, 20, np.random.default_rng(4))
+    res = fabrikc.solve_path(case1, np.vstack([P, P2]), np.vstack([Z, Z2]))
+    assert res.converged.all()
+    assert res.jump.tolist() == [False] * 20 + [True] + [False] * 19
+    assert res.step[20] > res.max_step == 0.1
+    tighter = fabrikc.solve_path(case1, P, Z, max_step=1e-4)
+    assert tighter.jump[1:].all() and tighter.max_step == 1e-4
+
+
+def test_an_unreachable_waypoint_does_not_break_the_path(case1):
+    _cfgs, P, Z = smooth_path(case1, 2, 100, np.random.default_rng(5))
+    P = P.copy()
+    P[7] = [0.0, 0.0, 500.0]
+    res = fabrikc.solve_path(case1, P, Z)
+    assert not res.converged[7] and res.reason(7) == "beyond reach"
+    assert res.converged[8:].all() and not res.jump[8:].any()  # waypoint 8 starts from waypoint 6's solution
+    assert res.step[8] == pytest.approx(fabrikc.step_sizes(case1, res.configurations[6], res.configurations[8]))
+
+
+def test_tendon_steps(tmp_path):
+    from .test_tendons import TDCR
+
+    path = tmp_path / "tdcr.toml"
+    path.write_text(TDCR)
+    robot = fabrikc.load_robot(path)
+    cfgs, P, Z = smooth_path(robot, 3, 30, np.random.default_rng(6))
+    res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
+    act = fabrikc.actuation(robot, res.configurations).tendons
+    before = np.vstack([fabrikc.actuation(robot, cfgs[0]).tendons[None], act[:-1]])
+    assert np.allclose(res.tendon_step, np.abs(act - before).max(axis=1))
+    assert fabrikc.solve_path(fabrikc.load_robot(CASE1), P[:0] * 0 + [[0, 0, 100]], None).tendon_step is None
+
+
+def test_bad_options():
+    robot = fabrikc.load_robot(CASE1)
+    with pytest.raises(InputError, match=r"^max_step: max_step must be a positive number, got -1$"):
+        fabrikc.solve_path(robot, [[0, 0, 100.0]], max_step=-1)
+    with pytest.raises(InputError, match=r"^positions must have shape \(N, 3\), got \(3,\)$"):
+        fabrikc.solve_path(robot, [0, 0, 100.0])
+
+
+def test_track_streams_in_chunks_and_carries_the_start(tmp_path, capsys, monkeypatch, case1):
+    _cfgs, P, Z = smooth_path(case1, 3, 30, np.random.default_rng(7))
+    path = _csv(tmp_path / "path.csv", P, Z)
+    whole = fabrikc.solve_path(case1, P, Z)
+    monkeypatch.setattr(fabrikc._stream, "OUTPUT_CHUNK", 7)  # chunk boundaries inside the path
+    assert main(["track", CASE1, "--path", str(path)]) == 0
+    captured = capsys.readouterr()
+    lines = [json.loads(line) for line in captured.out.splitlines()]
+    assert captured.err == "fabrikc: 60 rows, 60 converged, 0 jumps\n"
+    assert [line["row"] for line in lines] == list(range(1, 61))
+    assert [line["jump"] for line in lines] == whole.jump.tolist()
+    assert np.allclose([line["step"] for line in lines], whole.step)
+    for i, line in enumerate(lines):
+        assert line == {**whole.to_dict(i), "step": line["step"], "jump": line["jump"], "row": i + 1}
+    assert main(["track", CASE1, "--path", str(path), "--format", "csv", "--max-step", "0.5"]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    assert list(rows[0])[-2:] == ["step", "jump"] and len(rows) == 60
+
+
+def test_track_bad_input(tmp_path, capsys):
+    assert main(["track", CASE1, "--path", str(tmp_path / "missing.csv")]) == 2
+    assert capsys.readouterr().err.startswith(f"fabrikc: {tmp_path / 'missing.csv'}: cannot read targets file")
+    assert main(["track", CASE1, "--path", "-", "--max-step", "0"]) == 2
+    assert capsys.readouterr().err == "fabrikc track: argument --max-step: must be a positive number, got 0\n"
+
+
+@pytest.mark.parametrize("ext", [".gif", ".html"])
+def test_plot_plays_a_path(tmp_path, capsys, case2, ext):
+    pytest.importorskip("matplotlib")
+    _cfgs, P, Z = smooth_path(case2, 2, 12, np.random.default_rng(8))
+    path = _csv(tmp_path / "path.csv", P, Z)
+    out = tmp_path / f"path{ext}"
+    assert main(["plot", CASE2, "--path", str(path), "--out", str(out)]) == 0
+    assert json.loads(capsys.readouterr().out) == {"out": str(out), "waypoints": 12, "converged": 12, "jumps": 0, "units": "mm"}
+    if ext == ".gif":
+        from PIL import Image
+
+        with Image.open(out) as im:
+            assert im.n_frames == 12
+    else:
+        text = out.read_text()
+        assert text.count('"name":"11"') == 1 and "waypoint " in text
+    assert main(["plot", CASE2, "--path", str(path), "--out", str(tmp_path / "x.png")]) == 2
+    assert capsys.readouterr().err == "fabrikc plot: --path plays a .gif or an .html, got 'x.png'\n"
