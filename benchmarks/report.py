@@ -209,6 +209,28 @@ def _path(res: dict[str, Any]) -> list[str]:
     return L + [""]
 
 
+def _dask(res: dict[str, Any]) -> list[str]:
+    d = res["dask"]
+    if d is None:
+        return ["Dask: not measured (the dask extra was not installed).\n"]
+    L = [f"### Dask: `solve_batch(..., client=)` on {d['targets']:,} case-1 targets\n",
+         "Local clusters of worker processes with one thread each on this machine, against the local all-core run, block by block "
+         "(1,000,000 targets) taking turns; results compared bit for bit. Goal: two workers at 80 % of the local throughput or more.\n",
+         "| run | solves/s | of local | identical |", "|---|---|---|---|", f"| local | {d['local_solves_per_second']:,.0f} | 100 % | |"]
+    for r in d["clusters"]:
+        L.append(f"| {r['workers']} worker(s) | {r['solves_per_second']:,.0f} | {100 * r['ratio_to_local']:.0f} % | {r['identical']} |")
+    return L + [""]
+
+
+def _workspace(res: dict[str, Any]) -> list[str]:
+    w = res["workspace"]
+    return [f"Workspace map (`fabrikc.workspace`, case 1): {w['voxels']:,} voxels × {w['directions']} directions ({w['nominal_queries']:,} "
+            f"queries nominally; the centres beyond reach are answered by the proof, and directions only where the position is "
+            f"reachable) in **{w['seconds']:.1f} s** (goal 60 s); {w['reachable_voxels']:,} reachable voxels. Against 2,000,000 "
+            f"forward-kinematics samples: {w['fk_interior_marked_reachable']:,} of the {w['fk_interior_voxels']:,} voxels inside the "
+            f"sampled region (every neighbour sampled too) are marked reachable; {w['fk_band_voxels']:,} sampled voxels form the boundary band.\n"]
+
+
 #: (the results key a section needs, its renderer), in the order of the page.
 SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("random", _random),
@@ -221,6 +243,8 @@ SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("sampling", _sampling),
     ("actuation", _actuation),
     ("path", _path),
+    ("dask", _dask),
+    ("workspace", _workspace),
     ("fig5", _fig5),
     ("table4", _table4),
     ("crvis", _crvis),

@@ -28,6 +28,7 @@ from report import render  # noqa: E402
 
 import suites_drive as drive  # noqa: E402
 import suites_first as first  # noqa: E402
+import suites_scale as scale  # noqa: E402
 import suites_solver as solver  # noqa: E402
 import suites_use as use  # noqa: E402
 
@@ -53,6 +54,8 @@ def suites(quick: bool) -> dict[str, Callable[[Callable[[str], None]], Any]]:
         "sampling": lambda say: first.bench_sampling(n_rows, say),
         "actuation": lambda say: drive.bench_actuation(n_rows, say),
         "path": lambda say: drive.bench_path(3 if quick else 21, say),
+        "dask": lambda say: scale.bench_dask(200_000 if quick else 10_000_000, say),
+        "workspace": lambda say: scale.bench_workspace(16 if quick else 40, 32, say),
     }
 
 

@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from ._actuation import Actuation, TendonColumn, actuation, configuration_from_actuation, tendon_columns
     from ._batch import solve_batch
     from ._path import PathResult, solve_path, step_sizes
+    from ._workspace import WorkspaceMap, workspace
     from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, DIRECTION_TOL, Method
     from ._results import BatchResult, ForwardResult, SolveResult, UnreachableTarget
     from ._sampling import random_configuration, random_configurations, random_targets
@@ -40,6 +41,8 @@ _LAZY = {
     "tendon_columns": "._actuation",
     "configuration_from_actuation": "._actuation",
     "solve_path": "._path",
+    "workspace": "._workspace",
+    "WorkspaceMap": "._workspace",
     "PathResult": "._path",
     "step_sizes": "._path",
     "solve": "._solver",
@@ -72,6 +75,8 @@ __all__ = [
     "solve_path",
     "step_sizes",
     "tendon_columns",
+    "workspace",
+    "WorkspaceMap",
     "BatchResult",
     "ChainSnapshot",
     "Configuration",

@@ -59,8 +59,10 @@ def solve_batch(
     tol: float | None = None,
     max_iter: int = DEFAULT_MAX_ITER,
     method: Method = "fabrikc",
+    client: Any = None,
 ) -> BatchResult:
-    """Solve N targets in one call, in parallel over all cores (numba threads).
+    """Solve N targets in one call, in parallel over all cores (numba threads), or over the
+    workers of a Dask cluster.
 
     Args:
         robot: The robot.
@@ -70,6 +72,9 @@ def solve_batch(
         initial: One start configuration for every target (default: as for
             :func:`~fabrikc.solve`, fitted to each target).
         tol, max_iter, method: As for :func:`~fabrikc.solve`.
+        client: A ``distributed.Client``: the targets are solved in chunks on its workers
+            (the ``dask`` extra; process workers with one thread each, see ``_cluster``),
+            with results bit-identical to the local run.
 
     Rows are independent: a row's result does not depend on the others, and is
     :func:`~fabrikc.solve`'s on that row up to floating-point rounding (the parallel
@@ -82,6 +87,13 @@ def solve_batch(
     has_dir = directions is not None
     init = initial_array(robot, initial)
     params = pack_params(has_dir, tol, max_iter, code, initial is None)
+    if client is not None:
+        from ._cluster import is_client, solve_rows_on
+
+        if not is_client(client):
+            raise InputError(f"client must be a distributed.Client, got {type(client).__name__}", location="client")
+        cfg, info = solve_rows_on(client, arrays.blob, targets, init, params)
+        return batch_result(robot, cfg, info, tol, method, has_dir)
     cfg = np.empty((n_targets, robot.n_segments, 3))
     info = np.empty((n_targets, N_INFO))
     if n_targets:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
 from collections import Counter
@@ -16,17 +17,18 @@ import numpy as np
 from ._batch import solve_batch
 from ._errors import InputError
 from ._actuation import actuation
+from ._cluster_cli import connect, solved_on_cluster
 from ._io import load_actuation, load_configuration, load_robot
 from ._model import Robot
 from ._output import Extra, dumps, summary_line
 from ._path import solve_path
 from ._results import BatchResult
-from ._stream import OUTPUT_CHUNK, stream_rows
+from ._stream import OUTPUT_CHUNK, Progress, solved_locally, stream_rows
 from ._solver import forward, solve
 from ._targets import TargetChunk, ValidatedTargets, validated_targets
 from .cli import EXIT_NOT_CONVERGED, EXIT_OK, UsageError
 
-__all__ = ["COMMANDS", "solve_cmd", "track", "fk", "plot", "bench"]
+__all__ = ["COMMANDS", "solve_cmd", "track", "fk", "plot", "workspace_cmd", "bench"]
 
 
 @contextmanager
@@ -94,10 +96,14 @@ def solve_cmd(args: argparse.Namespace, out: TextIO) -> int:
             raise UsageError("fabrikc solve: --history is written in JSON Lines (--format jsonl)")
         if args.targets == "-" and "-" in (args.robot, args.initial):
             raise UsageError("fabrikc solve: only one file can be read from standard input")
+        if args.scheduler is not None and args.history:
+            raise UsageError("fabrikc solve: --history comes from the one-target solver, not from a cluster")
         with validated_targets(args.targets) as targets, _output(out, args.out) as sink:
             return _solve_file(robot, targets, args.targets, options, args, sink)
     if args.format != "jsonl":
         raise UsageError("fabrikc solve: --format csv goes with --targets (one target prints one JSON object)")
+    if args.scheduler is not None:
+        raise UsageError("fabrikc solve: --scheduler goes with --targets (one target is solved here)")
     result = solve(robot, args.target, args.direction, history=args.history, **options)
     with _output(out, args.out) as sink:
         sink.write(dumps(_solution(result, args.history, args.degrees)))
@@ -120,10 +126,15 @@ def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dic
         sys.stderr.write(summary_line(targets.rows, converged, dict(reasons)) + "\n")
         return EXIT_OK
 
+    if args.scheduler is not None:
+        with solved_on_cluster(args.scheduler, robot, targets, options) as solved:
+            stream_rows(robot, targets, name, args.format, args.degrees, sink, solved)
+        return EXIT_OK
+
     def solve_chunk(chunk: TargetChunk) -> tuple[BatchResult, Extra]:
         return solve_batch(robot, chunk.positions, chunk.directions, **options), ()
 
-    stream_rows(robot, targets, name, args.format, args.degrees, sink, solve_chunk)
+    stream_rows(robot, targets, name, args.format, args.degrees, sink, solved_locally(targets, solve_chunk))
     return EXIT_OK
 
 
@@ -145,7 +156,7 @@ def track(args: argparse.Namespace, out: TextIO) -> int:
         return res, extra + ([("tendon_step", res.tendon_step)] if res.tendon_step is not None else [])
 
     with validated_targets(args.path) as targets, _output(out, args.out) as sink:
-        stream_rows(robot, targets, args.path, args.format, args.degrees, sink, solve_chunk, names)
+        stream_rows(robot, targets, args.path, args.format, args.degrees, sink, solved_locally(targets, solve_chunk), names)
     return EXIT_OK
 
 
@@ -250,6 +261,43 @@ def _plot_path(args: argparse.Namespace, robot: Robot, initial: Any, ext: str, o
     return EXIT_OK
 
 
+def workspace_cmd(args: argparse.Namespace, out: TextIO) -> int:
+    """``fabrikc workspace``: the map, saved as .npz (and drawn with --plot)."""
+    from ._workspace import workspace
+
+    if Path(args.out).suffix.lower() != ".npz":
+        raise UsageError(f"fabrikc workspace: --out must end in .npz, got {Path(args.out).name!r}")
+    _writable(args.out)
+    if args.plot is not None:
+        if Path(args.plot).suffix.lower() not in (".png", ".svg", ".html"):
+            raise UsageError(f"fabrikc workspace: --plot must end in .png, .svg or .html, got {Path(args.plot).name!r}")
+        _writable(args.plot)
+    robot = load_robot(args.robot)
+    bar = Progress(1) if sys.stderr.isatty() else None
+
+    def progress(done: int, total: int) -> None:
+        if bar is not None:
+            bar.total = max(total, 1)
+            bar.update(done)
+
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(connect(args.scheduler)) if args.scheduler is not None else None
+        wmap = workspace(robot, voxel=args.voxel, directions=args.directions, max_iter=args.max_iter, client=client, progress=progress)
+    if bar is not None:
+        bar.close()
+    wmap.save(args.out)
+    if args.plot is not None:
+        from .plotting import plot_workspace
+
+        plot_workspace(wmap, args.plot)
+    obj = {"out": args.out, "plot": args.plot, "shape": list(wmap.shape), "voxel": wmap.voxel, "units": robot.units,
+           "reachable_voxels": int(wmap.reachable.sum()), "directions": int(wmap.directions.shape[0]),
+           "mean_dexterity": float(wmap.dexterity[wmap.reachable].mean()) if wmap.reachable.any() else 0.0}
+    with _output(out, None) as sink:
+        sink.write(dumps(obj))
+    return EXIT_OK
+
+
 def bench(args: argparse.Namespace, out: TextIO) -> int:
     import importlib.util
 
@@ -267,4 +315,4 @@ def bench(args: argparse.Namespace, out: TextIO) -> int:
 
 
 #: The command of each name (cli.main runs the one given).
-COMMANDS = {"solve": solve_cmd, "track": track, "fk": fk, "plot": plot, "bench": bench}
+COMMANDS = {"solve": solve_cmd, "track": track, "fk": fk, "plot": plot, "workspace": workspace_cmd, "bench": bench}

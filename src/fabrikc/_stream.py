@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import BinaryIO
 
 import numpy as np
@@ -15,7 +15,7 @@ from ._output import Extra, csv_chunk, csv_header, jsonl_chunk, summary_line
 from ._results import BatchResult
 from ._targets import TargetChunk, ValidatedTargets
 
-__all__ = ["OUTPUT_CHUNK", "ChunkSolver", "stream_rows", "Progress"]
+__all__ = ["OUTPUT_CHUNK", "ChunkSolver", "Solved", "solved_locally", "stream_rows", "Progress"]
 
 #: Rows solved and written at a time (bounded memory, batches big enough).
 OUTPUT_CHUNK = 16384
@@ -24,10 +24,21 @@ OUTPUT_CHUNK = 16384
 ChunkSolver = Callable[[TargetChunk], tuple[BatchResult, Extra]]
 
 
+#: A chunk with its results and extra columns, as the writer takes them.
+Solved = tuple[TargetChunk, BatchResult, Extra]
+
+
+def solved_locally(targets: ValidatedTargets, solve_chunk: ChunkSolver) -> Iterator[Solved]:
+    """Every chunk of ``targets`` (of :data:`OUTPUT_CHUNK` rows) solved here, in order."""
+    for chunk in targets.chunks(OUTPUT_CHUNK):
+        batch, extra = solve_chunk(chunk)
+        yield chunk, batch, extra
+
+
 def stream_rows(robot: Robot, targets: ValidatedTargets, name: str, fmt: str, degrees: bool, sink: BinaryIO,
-                solve_chunk: ChunkSolver, extra_names: Sequence[str] = ()) -> None:
-    """Solve ``targets`` chunk by chunk and write every row; the summary goes to stderr
-    (counting jumps when ``jump`` is one of the extra columns)."""
+                solved: Iterable[Solved], extra_names: Sequence[str] = ()) -> None:
+    """Write every solved chunk's rows; the summary goes to stderr (counting jumps when
+    ``jump`` is one of the extra columns)."""
     if targets.rows == 0:
         sys.stderr.write(f"fabrikc: {name}: a header and no rows: nothing to solve\n")
         return
@@ -37,8 +48,7 @@ def stream_rows(robot: Robot, targets: ValidatedTargets, name: str, fmt: str, de
     reasons: Counter[str] = Counter()
     if fmt == "csv":
         sink.write(csv_header(robot, degrees, extra_names))
-    for chunk in targets.chunks(OUTPUT_CHUNK):
-        batch, extra = solve_chunk(chunk)
+    for chunk, batch, extra in solved:
         write = csv_chunk if fmt == "csv" else jsonl_chunk
         sink.write(write(batch, chunk.first_row, degrees, extra))
         converged += int(batch.converged.sum())

@@ -164,6 +164,11 @@ class ValidatedTargets:
         self.rows = rows
         self._width = width
 
+    @property
+    def has_directions(self) -> bool:
+        """Whether the targets carry directions (the header x,y,z,dx,dy,dz)."""
+        return self._width == 6
+
     def chunks(self, chunk_rows: int = CHUNK_ROWS) -> Iterator[TargetChunk]:
         """The targets in chunks of ``chunk_rows``, rows numbered from 1."""
         self._spool.seek(0)
@@ -176,7 +181,7 @@ class ValidatedTargets:
 @contextlib.contextmanager
 def validated_targets(path: str | os.PathLike[str]) -> Iterator[ValidatedTargets]:
     """Read and check a whole targets CSV (``-``: standard input) before anything is solved."""
-    rows, width = 0, 3
+    rows, width = 0, 6
     with tempfile.TemporaryFile() as spool:
         for chunk in iter_target_chunks(path):
             arr = chunk.positions if chunk.directions is None else np.hstack([chunk.positions, chunk.directions])

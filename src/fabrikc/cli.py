@@ -61,6 +61,13 @@ def _count(text: str) -> int:
     return value
 
 
+def _positive_int(text: str) -> int:
+    value = _count(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
 def _add_target_options(p: argparse.ArgumentParser, targets_help: str, methods: Sequence[str], path_help: str | None = None) -> None:
     """The robot, target and solver options shared by ``solve``, ``plot`` and ``track``."""
     p.add_argument("robot", help="robot file (TOML; - reads standard input)")
@@ -94,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--format", choices=FORMATS, default="jsonl", help="with --targets: JSON Lines (default) or CSV")
     p_solve.add_argument("--out", metavar="FILE", help="write the output to FILE instead of standard output")
     p_solve.add_argument("--degrees", action="store_true", help="angles (theta, delta, direction error) in degrees")
+    p_solve.add_argument("--scheduler", metavar="ADDRESS", help="with --targets: solve on this Dask scheduler's workers (the dask extra)")
 
     p_track = sub.add_parser("track", help="follow a path: every waypoint from the previous solution; prints JSON Lines (or CSV)")
     _add_target_options(p_track, "", METHODS, "waypoints, CSV with header x,y,z,dx,dy,dz or x,y,z (- reads standard input)")
@@ -114,6 +122,15 @@ def build_parser() -> argparse.ArgumentParser:
                       help="configuration: a solution object, its 'configuration' list, or [[theta, delta, length], ...] (- reads standard input)")
     p_fk.add_argument("--actuation", metavar="FILE.json",
                       help='actuator readings instead of a configuration: {"tendons": [[...], ...], "feeds": [...]} (- reads standard input)')
+
+    p_ws = sub.add_parser("workspace", help="a workspace map: reachable voxels and their dexterity, by IK queries at voxel centres (.npz)")
+    p_ws.add_argument("robot", help="robot file (TOML; - reads standard input)")
+    p_ws.add_argument("--voxel", type=_positive_float, required=True, help="voxel edge, robot units")
+    p_ws.add_argument("--directions", type=_positive_int, default=64, help="tip directions tested per reachable voxel (default 64)")
+    p_ws.add_argument("--max-iter", type=_count, default=50, help="iteration bound of every query (default 50)")
+    p_ws.add_argument("--out", required=True, metavar="MAP.npz", help="the map (.npz: numpy arrays, the robot and units inside)")
+    p_ws.add_argument("--plot", metavar="MAP.png|MAP.html", help="also draw it: dexterity in slices (.png/.svg) or in 3-D (.html)")
+    p_ws.add_argument("--scheduler", metavar="ADDRESS", help="solve the queries on this Dask scheduler's workers (the dask extra)")
 
     p_bench = sub.add_parser("bench", help="run the benchmarks (benchmarks/ in a source checkout); writes results.json and BENCHMARKS.md")
     p_bench.add_argument("--quick", action="store_true", help="small sets: a smoke run of a few minutes")

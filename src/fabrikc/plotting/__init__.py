@@ -10,6 +10,7 @@ command when they are missing.
 from ._draw import SEGMENT_STYLE, backbone, draw_chain, draw_history, draw_robot, draw_target, result_title
 from ._files import animate_path, animate_phases, plot_many, plot_solution
 from ._html import HTML_SIZE, write_html, write_path_html
+from ._maps import plot_workspace
 
 __all__ = [
     "SEGMENT_STYLE",
@@ -24,6 +25,7 @@ __all__ = [
     "write_html",
     "write_path_html",
     "animate_path",
+    "plot_workspace",
     "HTML_SIZE",
     "plot_many",
 ]
