@@ -68,7 +68,10 @@ def iter_rows_on(client: Any, blob: np.ndarray, chunks: Iterable[np.ndarray], st
     with at most ``window`` chunks in flight (bounded memory; default: two per worker thread)."""
     if window is None:
         window = max(2, 2 * sum(client.nthreads().values()))
-    blob_f, start_f = client.scatter([blob, start], broadcast=True)
+    # A fresh key per call (hash=False): a content-hashed key scattered again just after the
+    # previous call released it can be dropped by the scheduler's late release ("lost
+    # dependencies"), which is what two back-to-back batches of one robot do.
+    blob_f, start_f = client.scatter([blob, start], broadcast=True, hash=False)
     pending: deque[Any] = deque()
     for rows in chunks:
         pending.append(client.submit(_solve_chunk, blob_f, rows, start_f, params, False, pure=False))
