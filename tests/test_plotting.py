@@ -167,7 +167,7 @@ def _chromium() -> str | None:
     return next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
 
 
-def _screenshot(browser: str, page, png, size) -> None:
+def _screenshot(browser: str, page, png, size, budget_ms: int = 8000) -> None:
     """A headless Chromium screenshot of a local page (software WebGL, no network); Chromium
     now and then hangs at exit on a loaded machine, so a bounded wait and a second try."""
     import subprocess
@@ -178,7 +178,7 @@ def _screenshot(browser: str, page, png, size) -> None:
             cmd = [browser, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
                    "--enable-unsafe-swiftshader", f"--user-data-dir={profile}", "--no-first-run", "--disable-extensions",
                    "--disable-background-networking", "--disable-component-update", "--disable-sync", "--disable-quic", "--hide-scrollbars", f"--window-size={size[0]},{size[1]}",
-                   "--virtual-time-budget=5000", f"--screenshot={png}", page.as_uri()]
+                   f"--virtual-time-budget={budget_ms}", f"--screenshot={png}", page if isinstance(page, str) else page.as_uri()]
             try:
                 subprocess.run(cmd, capture_output=True, timeout=90, check=False)
             except subprocess.TimeoutExpired:

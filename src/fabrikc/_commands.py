@@ -28,7 +28,7 @@ from ._solver import forward, solve
 from ._targets import TargetChunk, ValidatedTargets, validated_targets
 from .cli import EXIT_NOT_CONVERGED, EXIT_OK, UsageError
 
-__all__ = ["COMMANDS", "solve_cmd", "track", "fk", "plot", "workspace_cmd", "bench"]
+__all__ = ["COMMANDS", "solve_cmd", "track", "fk", "plot", "workspace_cmd", "view", "bench"]
 
 
 @contextmanager
@@ -298,6 +298,36 @@ def workspace_cmd(args: argparse.Namespace, out: TextIO) -> int:
     return EXIT_OK
 
 
+def view(args: argparse.Namespace, out: TextIO) -> int:
+    """``fabrikc view``: serve the live view until interrupted."""
+    import time
+
+    from . import viewer
+
+    robot = load_robot(args.robot)
+    path = None
+    if args.path is not None:
+        if args.robot == "-" and args.path == "-":
+            raise UsageError("fabrikc view: only one file can be read from standard input")
+        with validated_targets(args.path) as valid:
+            chunk = next(iter(valid.chunks(max(valid.rows, 1))), None)
+        if chunk is None:
+            raise InputError("a header and no rows: nothing to play", source=args.path)
+        path = (chunk.positions, chunk.directions)
+    try:
+        live = viewer.Viewer(robot, host=args.host, port=args.port, path=path)
+    except OSError as exc:
+        raise InputError(f"cannot serve on {args.host}:{args.port}: {exc.strerror or exc}", location="--port") from None
+    out.write(f"fabrikc view: {live.url} (Ctrl-C stops)\n")
+    out.flush()
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        live.stop()
+    return EXIT_OK
+
+
 def bench(args: argparse.Namespace, out: TextIO) -> int:
     import importlib.util
 
@@ -315,4 +345,4 @@ def bench(args: argparse.Namespace, out: TextIO) -> int:
 
 
 #: The command of each name (cli.main runs the one given).
-COMMANDS = {"solve": solve_cmd, "track": track, "fk": fk, "plot": plot, "workspace": workspace_cmd, "bench": bench}
+COMMANDS = {"solve": solve_cmd, "track": track, "fk": fk, "plot": plot, "workspace": workspace_cmd, "view": view, "bench": bench}

@@ -121,7 +121,7 @@ def solve(
     position: npt.ArrayLike,
     direction: npt.ArrayLike | None = None,
     *,
-    initial: Configuration | Sequence[dict[str, Any]] | npt.ArrayLike | None = None,
+    initial: SolveResult | Configuration | Sequence[dict[str, Any]] | npt.ArrayLike | None = None,
     tol: float | None = None,
     max_iter: int = DEFAULT_MAX_ITER,
     method: Method = "fabrikc",

@@ -132,6 +132,12 @@ def build_parser() -> argparse.ArgumentParser:
     p_ws.add_argument("--plot", metavar="MAP.png|MAP.html", help="also draw it: dexterity in slices (.png/.svg) or in 3-D (.html)")
     p_ws.add_argument("--scheduler", metavar="ADDRESS", help="solve the queries on this Dask scheduler's workers (the dask extra)")
 
+    p_view = sub.add_parser("view", help="the robot live in the browser: drag the target, it solves at once (the view extra)")
+    p_view.add_argument("robot", help="robot file (TOML; - reads standard input)")
+    p_view.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1; 0.0.0.0 for every interface)")
+    p_view.add_argument("--port", type=_count, default=8080, help="port (default 8080; 0: a free one)")
+    p_view.add_argument("--path", metavar="FILE.csv", help="also play this path back (the targets CSV format)")
+
     p_bench = sub.add_parser("bench", help="run the benchmarks (benchmarks/ in a source checkout); writes results.json and BENCHMARKS.md")
     p_bench.add_argument("--quick", action="store_true", help="small sets: a smoke run of a few minutes")
     p_bench.add_argument("--out", metavar="DIR", help="folder for results.json and BENCHMARKS.md (default: a new folder here, named in the output)")

@@ -7,7 +7,7 @@ does not import matplotlib or plotly: a drawing does, with a message naming the 
 command when they are missing.
 """
 
-from ._draw import SEGMENT_STYLE, backbone, draw_chain, draw_history, draw_robot, draw_target, result_title
+from ._draw import SEGMENT_STYLE, backbone, draw_chain, draw_history, draw_robot, draw_target, install_hint, result_title, virtual_chain
 from ._files import animate_path, animate_phases, plot_many, plot_solution
 from ._html import HTML_SIZE, write_html, write_path_html
 from ._maps import plot_workspace
@@ -15,11 +15,13 @@ from ._maps import plot_workspace
 __all__ = [
     "SEGMENT_STYLE",
     "backbone",
+    "virtual_chain",
     "draw_robot",
     "draw_target",
     "draw_history",
     "draw_chain",
     "result_title",
+    "install_hint",
     "plot_solution",
     "animate_phases",
     "write_html",

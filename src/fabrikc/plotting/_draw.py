@@ -20,7 +20,7 @@ from .._results import SolveResult
 from .._solver import as_configuration, forward
 from .._trace import Trace
 
-__all__ = ["SEGMENT_STYLE", "backbone", "draw_robot", "draw_target", "draw_history", "draw_chain", "result_title", "install_hint", "mpl", "equal_axes"]
+__all__ = ["SEGMENT_STYLE", "backbone", "virtual_chain", "draw_robot", "draw_target", "draw_history", "draw_chain", "result_title", "install_hint", "mpl", "equal_axes"]
 
 #: Line style per segment type: continuum arcs, rigid links and prismatic feeds look different.
 SEGMENT_STYLE: dict[SegmentType, dict[str, Any]] = {
@@ -97,6 +97,12 @@ def backbone(robot: Robot, configuration: Any, samples: int = 24) -> list[tuple[
             pts = np.vstack([base[:3, 3], frames[i + 1][:3, 3]])
         out.append((seg.type, pts))
     return out
+
+
+def virtual_chain(robot: Robot, configuration: Any) -> list[np.ndarray]:
+    """Per continuum segment: its base, virtual joint and end, (3, 3) in world coordinates (eqs. 3–5)."""
+    cfg = as_configuration(robot, configuration).as_array()
+    return _virtual(robot, cfg, forward(robot, cfg).frames)
 
 
 def _virtual(robot: Robot, cfg: np.ndarray, frames: np.ndarray) -> list[np.ndarray]:

@@ -1,0 +1,155 @@
+"""`fabrikc view` without a person: a real viser server on a free localhost port, driven over
+its websocket as the browser drives it, and a headless Chromium screenshot (issue 17)."""
+
+from __future__ import annotations
+
+import math
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+
+import fabrikc
+
+from .conftest import EXAMPLES
+
+viser = pytest.importorskip("viser")
+msgspec = pytest.importorskip("msgspec")
+
+from fabrikc.plotting import backbone  # noqa: E402
+from fabrikc.viewer import Viewer  # noqa: E402
+from fabrikc.viewer._scene import wxyz_of, z_axis_of  # noqa: E402
+
+from .test_plotting import _chromium, _screenshot  # noqa: E402
+
+
+@pytest.fixture
+def live(case1):
+    view = Viewer(case1, port=0)
+    yield view
+    view.stop()
+
+
+class Browser:
+    """A websocket client speaking viser's protocol, as the page does."""
+
+    def __init__(self, url: str) -> None:
+        from websockets.sync.client import connect
+
+        self.ws = connect(url.replace("http://", "ws://"), subprotocols=[f"viser-v{viser.__version__}"])
+        self.send({"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0), "position": (3.0, 3.0, 3.0), "fov": 1.0, "near": 0.01,
+                   "far": 100.0, "image_height": 900, "image_width": 1200, "look_at": (0.0, 0.0, 0.0), "up_direction": (0.0, 0.0, 1.0)})
+
+    def send(self, message: dict) -> None:
+        self.ws.send(msgspec.msgpack.encode(message))
+
+    def drag(self, name: str, position, wxyz) -> None:
+        self.send({"type": "TransformControlsUpdateMessage", "name": name, "wxyz": tuple(map(float, wxyz)),
+                   "position": tuple(map(float, position)), "owner": ""})
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+def _wait(condition, seconds=10.0):
+    t0 = time.perf_counter()
+    while not condition():
+        if time.perf_counter() - t0 > seconds:
+            raise AssertionError("the viewer did not answer in time")
+        time.sleep(0.01)
+
+
+def test_the_page_is_served(live):
+    with urllib.request.urlopen(live.url + "/") as page:
+        assert page.status == 200 and b"<html" in page.read().lower()
+
+
+def test_dragging_the_target_solves_and_draws_the_solution(live, case1):
+    browser = Browser(live.url)
+    try:
+        for seed in (1, 2):
+            cfg = fabrikc.random_configuration(case1, np.random.default_rng(seed))
+            tip = fabrikc.forward(case1, cfg).frames[-1]
+            before = live.result
+            browser.drag("/target", live.frame.to_scene(tip[:3, 3]), wxyz_of(tip[:3, :3]))
+            _wait(lambda before=before: live.result is not before)
+            # what is drawn is a solution of the dragged pose, checked by forward kinematics
+            shown = live.configuration
+            fk = fabrikc.forward(case1, shown)
+            assert np.linalg.norm(fk.tip_position - tip[:3, 3]) <= 1e-3
+            assert math.acos(min(1.0, float(fk.tip_direction @ tip[:3, 2]))) <= 1e-6
+            assert np.array_equal(shown.as_array(), live.result.configuration.as_array())
+            drawn = np.asarray(live.drawing.body.points, dtype=float)
+            want = np.concatenate([np.stack([q[:-1], q[1:]], 1) for _, q in backbone(case1, shown)])
+            assert np.abs(drawn - live.frame.to_scene(want)).max() < 1e-6  # float32 in the scene
+            assert live.status.content.startswith("**converged**")
+            # the sliders show the solution
+            theta = [s.value for i, name, s in live.sliders if name == "theta"]
+            assert np.allclose(theta, np.degrees(shown.theta), atol=1e-6)
+    finally:
+        browser.close()
+
+
+def test_an_unreachable_target_says_why(live, case1):
+    browser = Browser(live.url)
+    try:
+        browser.drag("/target", live.frame.to_scene([0.0, 0.0, 5 * case1.reach]), (1.0, 0.0, 0.0, 0.0))
+        _wait(lambda: "beyond reach" in live.status.content)
+    finally:
+        browser.close()
+
+
+def test_forward_kinematics_mode_follows_the_sliders(live, case1):
+    live.mode.value = "FK: sliders"
+    theta = [s for i, name, s in live.sliders if name == "theta"]
+    theta[1].value = 45.0
+    cfg = live.configuration
+    assert cfg.theta[1] == pytest.approx(math.radians(45.0))
+    tip = fabrikc.forward(case1, cfg)
+    assert np.allclose(live.frame.to_world(live.gizmo.position), tip.tip_position, atol=1e-9)
+    assert np.allclose(z_axis_of(live.gizmo.wxyz), tip.tip_direction, atol=1e-9)
+
+
+def _shade_of(rgb: np.ndarray, colour: tuple[int, int, int]) -> np.ndarray:
+    """How far each pixel has faded in from white towards ``colour`` (0 white, 1 the colour;
+    0 for any other hue): viser fades a new object in, and the screenshot may catch it halfway."""
+    towards = np.array(colour, dtype=float) - 255.0
+    off = rgb - 255.0
+    shade = off @ towards / (towards @ towards)
+    residual = np.linalg.norm(off - shade[..., None] * towards, axis=-1)
+    return np.where(residual < 8.0, shade, 0.0)
+
+
+def test_a_screenshot_shows_the_robot(live, tmp_path):
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("needs headless Chromium (apt-get install chromium; .ci/run installs it)")
+    from PIL import Image
+
+    png = tmp_path / "view.png"
+    _screenshot(browser, live.url + "/", png, (1200, 900))
+    rgb = np.asarray(Image.open(png).convert("RGB")).astype(float)[120:880, 120:850]  # the canvas, not the panels
+    body = _shade_of(rgb, (130, 193, 212)) > 0.15
+    ys, xs = np.nonzero(body)
+    assert body.sum() > 400 and ys.max() - ys.min() > 60, "the robot is drawn"
+
+
+def test_the_command_prints_its_url_and_serves_until_interrupted():
+    import signal
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "fabrikc.cli", "view", str(EXAMPLES / "case1.toml"), "--port", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("fabrikc view: http://127.0.0.1:") and line.endswith(" (Ctrl-C stops)\n")
+        url = line.split()[2]
+        with urllib.request.urlopen(url + "/") as page:
+            assert page.status == 200
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
