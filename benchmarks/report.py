@@ -231,6 +231,22 @@ def _workspace(res: dict[str, Any]) -> list[str]:
             f"sampled region (every neighbour sampled too) are marked reachable; {w['fk_band_voxels']:,} sampled voxels form the boundary band.\n"]
 
 
+def _obstacles(res: dict[str, Any]) -> list[str]:
+    L = ["### Among obstacles: CR-Solver's sphere scenes (`benchmarks/data/crsolver`)\n",
+         "Position + direction targets made by CR-Solver's protocol (tips of random collision-free configurations), one "
+         "`fabrikc.solve(robot, p, z, obstacles=scene, tol=1e-5)` each, one core, wall time per call. Success: tip within 1e-5 m, "
+         "direction within 1e-6 rad, limits kept and the body (radius 0.1 m) clear of every sphere, checked by a clearance "
+         "computed in the benchmark from the independent forward kinematics (2001 points per segment and the 1-Lipschitz bound "
+         "between them). Restarts: the solver's own plus the seeded restarts among obstacles. Blind: the same solve without "
+         "the scene, clear by chance. Goals: success ≥ 99.5 % on every row; median ≤ 200 µs, p99 ≤ 5 ms.\n",
+         "| robot | scene | targets | success | in collision | median µs | p99 µs | mean restarts | blind solve clear |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for e in res["obstacles"]:
+        L.append(f"| {e['robot']} | {e['scene']} | {e['targets']} | {e['success']:.4f} | {e['in_collision']} | {e['median_us']:.0f} | "
+                 f"{e['p99_us']:.0f} | {e['mean_restarts']:.2f} | {e['blind_clear']:.2f} |")
+    return L + [""]
+
+
 #: (the results key a section needs, its renderer), in the order of the page.
 SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("random", _random),
@@ -245,6 +261,7 @@ SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("path", _path),
     ("dask", _dask),
     ("workspace", _workspace),
+    ("obstacles", _obstacles),
     ("fig5", _fig5),
     ("table4", _table4),
     ("crvis", _crvis),

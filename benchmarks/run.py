@@ -26,6 +26,7 @@ from common import ROOT, machine  # noqa: E402
 from harness import BLOCK, as_json  # noqa: E402
 from report import render  # noqa: E402
 
+import suites_clear as clear  # noqa: E402
 import suites_drive as drive  # noqa: E402
 import suites_first as first  # noqa: E402
 import suites_scale as scale  # noqa: E402
@@ -56,6 +57,7 @@ def suites(quick: bool) -> dict[str, Callable[[Callable[[str], None]], Any]]:
         "path": lambda say: drive.bench_path(3 if quick else 21, say),
         "dask": lambda say: scale.bench_dask(200_000 if quick else 10_000_000, say),
         "workspace": lambda say: scale.bench_workspace(16 if quick else 40, 32, say),
+        "obstacles": lambda say: clear.bench_obstacles(10 if quick else 200, say),
     }
 
 

@@ -153,3 +153,40 @@ def test_the_command_prints_its_url_and_serves_until_interrupted():
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def test_a_scene_is_drawn_and_kept_clear():
+    root = EXAMPLES.parent / "benchmarks" / "data" / "crsolver"
+    robot = fabrikc.load_robot(root / "robots" / "cr3x.toml")
+    scene = fabrikc.load_scene(root / "scenes" / "octahedron.toml")
+    target = np.loadtxt(root / "cr3x_octahedron.csv", delimiter=",", skiprows=1)[0]
+    live = Viewer(robot, port=0, scene=scene)
+    try:
+        assert len(live.obstacles.handles) == len(scene.obstacles)
+        assert live.least.distance < 0  # the start pose passes through a sphere
+
+        def hit():  # which obstacles are drawn in the collision colour
+            return [parts[0].color == (215, 40, 40) for parts in live.obstacles.handles]
+
+        def colliding():
+            return [fabrikc.clearance(robot, live.configuration, [ob]).distance < 0 for ob in scene.obstacles]
+
+        assert hit() == colliding() and any(hit())
+        live.gizmo.position = tuple(live.frame.to_scene(target[:3]))
+        live.gizmo.wxyz = tuple(wxyz_of(_rotation_with_z(target[3:])))
+        result = live.solve_at_gizmo()
+        assert result.converged and result.clearance.distance >= 0.0
+        assert live.least == fabrikc.clearance(robot, live.configuration, scene)
+        assert "clearance" in live.status.content and not any(hit())
+        marker = live.frame.to_world(live.obstacles.marker.position)
+        dist = min(ob.distance(marker[None])[0] for ob in scene.obstacles) - 0.1
+        assert dist == pytest.approx(live.least.distance, abs=1e-6)  # the mark is at the point of least clearance
+    finally:
+        live.stop()
+
+
+def _rotation_with_z(z):
+    z = np.asarray(z, dtype=float) / np.linalg.norm(z)
+    x = np.cross([0.0, 1.0, 0.0] if abs(z[1]) < 0.9 else [1.0, 0.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])

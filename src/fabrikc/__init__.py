@@ -18,11 +18,13 @@ from typing import TYPE_CHECKING, Any
 from ._errors import FabrikcError, InputError, RobotError
 from ._io import load_configuration, load_robot, robot_from_dict
 from ._model import DEFAULT_MAX_BEND_DEG, Configuration, Robot, Segment, SegmentType
+from ._scene import Box, Capsule, HalfSpace, Scene, Sphere, load_scene
 from ._tendon import Routing, Tendons
 
 if TYPE_CHECKING:
     from ._actuation import Actuation, TendonColumn, actuation, configuration_from_actuation, tendon_columns
     from ._batch import solve_batch
+    from ._clearance import Clearance, clearance
     from ._path import PathResult, solve_path, step_sizes
     from ._workspace import WorkspaceMap, workspace
     from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, DIRECTION_TOL, Method
@@ -40,6 +42,8 @@ _LAZY = {
     "TendonColumn": "._actuation",
     "tendon_columns": "._actuation",
     "configuration_from_actuation": "._actuation",
+    "clearance": "._clearance",
+    "Clearance": "._clearance",
     "solve_path": "._path",
     "workspace": "._workspace",
     "WorkspaceMap": "._workspace",
@@ -65,6 +69,14 @@ _LAZY = {
 }
 
 __all__ = [
+    "Box",
+    "Capsule",
+    "Clearance",
+    "HalfSpace",
+    "Scene",
+    "Sphere",
+    "clearance",
+    "load_scene",
     "Actuation",
     "PathResult",
     "Routing",

@@ -19,6 +19,7 @@ from ._errors import InputError
 from ._actuation import actuation
 from ._cluster_cli import connect, solved_on_cluster
 from ._io import load_actuation, load_configuration, load_robot
+from ._scene import load_scene
 from ._model import Robot
 from ._output import Extra, dumps, summary_line
 from ._path import solve_path
@@ -89,7 +90,15 @@ def _solution(result: Any, history: bool, degrees: bool) -> dict[str, Any]:
 def solve_cmd(args: argparse.Namespace, out: TextIO) -> int:
     robot, initial = _robot_and_start(args)
     options = {"initial": initial, "tol": args.tol, "max_iter": args.max_iter, "method": args.method}
+    if args.scene is not None:
+        if "-" in (args.robot, args.initial, args.targets) and args.scene == "-":
+            raise UsageError("fabrikc solve: only one file can be read from standard input")
+        options.update(obstacles=load_scene(args.scene), margin=args.margin)
+    elif args.margin != 0.0:
+        raise UsageError("fabrikc solve: --margin goes with --scene")
     if args.targets is not None:
+        if args.scene is not None and (args.format != "jsonl" or args.scheduler is not None):
+            raise UsageError("fabrikc solve: --scene with --targets is solved here, row by row, in JSON Lines (--format jsonl)")
         if args.direction is not None:
             raise UsageError("fabrikc solve: --direction goes with --target; a CSV carries its own directions")
         if args.history and args.format != "jsonl":
@@ -111,7 +120,7 @@ def solve_cmd(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dict[str, Any], args: argparse.Namespace, sink: BinaryIO) -> int:
-    if args.history:  # histories come from the one-target solver, row by row
+    if args.history or "obstacles" in options:  # histories and obstacles: the one-target solver, row by row
         if targets.rows == 0:
             sys.stderr.write(f"fabrikc: {name}: a header and no rows: nothing to solve\n")
             return EXIT_OK
@@ -119,8 +128,8 @@ def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dic
         for chunk in targets.chunks(OUTPUT_CHUNK):
             for i in range(chunk.positions.shape[0]):
                 d = None if chunk.directions is None else chunk.directions[i]
-                result = solve(robot, chunk.positions[i], d, history=True, **options)
-                sink.write(dumps({**_solution(result, True, args.degrees), "row": chunk.first_row + i}))
+                result = solve(robot, chunk.positions[i], d, history=args.history, **options)
+                sink.write(dumps({**_solution(result, args.history, args.degrees), "row": chunk.first_row + i}))
                 converged += result.converged
                 reasons.update([result.reason] if result.reason else [])
         sys.stderr.write(summary_line(targets.rows, converged, dict(reasons)) + "\n")
@@ -314,8 +323,11 @@ def view(args: argparse.Namespace, out: TextIO) -> int:
         if chunk is None:
             raise InputError("a header and no rows: nothing to play", source=args.path)
         path = (chunk.positions, chunk.directions)
+    if "-" in (args.robot, args.path) and args.scene == "-":
+        raise UsageError("fabrikc view: only one file can be read from standard input")
+    scene = None if args.scene is None else load_scene(args.scene)
     try:
-        live = viewer.Viewer(robot, host=args.host, port=args.port, path=path)
+        live = viewer.Viewer(robot, host=args.host, port=args.port, path=path, scene=scene, margin=args.margin)
     except OSError as exc:
         raise InputError(f"cannot serve on {args.host}:{args.port}: {exc.strerror or exc}", location="--port") from None
     out.write(f"fabrikc view: {live.url} (Ctrl-C stops)\n")

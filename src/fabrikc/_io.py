@@ -28,7 +28,7 @@ STDIN = "-"
 
 _TYPES = ", ".join(t.value for t in SegmentType)
 ROBOT_KEYS = ("name", "units", "base_position", "base_rotation", "segments")
-SEGMENT_KEYS = ("type", "length", "max_bend_deg", "tendons")
+SEGMENT_KEYS = ("type", "length", "max_bend_deg", "tendons", "radius")
 TENDON_KEYS = ("count", "radius", "offset_deg", "angles_deg", "routing")
 
 
@@ -97,7 +97,7 @@ def _segment(item: Any, where: str, source: str | None) -> Segment:
         lo = hi = length
     try:  # the segment rules live in Segment and Tendons; here they get the file and the field
         tendons = _tendons(item["tendons"], f"{where}.tendons", source) if "tendons" in item else None
-        return Segment(stype, lo, hi, item.get("max_bend_deg"), tendons)
+        return Segment(stype, lo, hi, item.get("max_bend_deg"), tendons, item.get("radius", 0.0))
     except RobotError as exc:
         if exc.source is not None:
             raise
@@ -126,7 +126,7 @@ _FORMS = "a list of segment objects, a list of [theta, delta, length] rows, or a
 #: The keys of a solution object (``fabrikc solve``'s JSON), whose configuration a file may hold.
 SOLUTION_KEYS = ("converged", "reason", "iterations", "position_error", "direction_error", "within_limits", "restarts",
                  "method", "units", "angle_units", "configuration", "tip", "history", "row", "violations", "frames",
-                 "actuation", "step", "jump", "tendon_step")
+                 "actuation", "step", "jump", "tendon_step", "clearance")
 
 
 def configuration_from_json(robot: Robot, data: Any, *, source: str | None = None) -> Configuration:

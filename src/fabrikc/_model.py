@@ -70,6 +70,8 @@ class Segment:
         max_bend_deg: Bending limit on θ in degrees, in (0, 180]; only for
             continuum segments (``None`` for the others).
         tendons: The tendons ending at this segment's end (continuum segments only), or ``None``.
+        radius: The body's radius around the backbone, robot units (>= 0; 0 is a line): what
+            the clearance to obstacles is measured from.
 
     Build them with :meth:`continuum`, :meth:`rigid` or :meth:`prismatic`.
     """
@@ -79,8 +81,12 @@ class Segment:
     length_max: float
     max_bend_deg: float | None = None
     tendons: Tendons | None = None
+    radius: float = 0.0
 
     def __post_init__(self) -> None:
+        if not _is_number(self.radius) or not math.isfinite(self.radius) or self.radius < 0:
+            raise RobotError(f"radius must be a finite number >= 0, got {self.radius!r}", field="radius")
+        object.__setattr__(self, "radius", float(self.radius))
         if self.tendons is not None and (not isinstance(self.tendons, Tendons) or self.type is not SegmentType.CONTINUUM):
             raise RobotError("tendons are only allowed on continuum segments (a Tendons value)", field="tendons")
         if not isinstance(self.type, SegmentType):
@@ -115,22 +121,23 @@ class Segment:
 
     @classmethod
     def continuum(
-        cls, length: float | Sequence[float], max_bend_deg: float | None = None, tendons: Tendons | None = None
+        cls, length: float | Sequence[float], max_bend_deg: float | None = None, tendons: Tendons | None = None,
+        radius: float = 0.0,
     ) -> "Segment":
         """A constant-curvature segment; ``length`` fixed or ``(min, max)`` (extensible)."""
         lo, hi = _length_range(length)
-        return cls(SegmentType.CONTINUUM, lo, hi, max_bend_deg, tendons)
+        return cls(SegmentType.CONTINUUM, lo, hi, max_bend_deg, tendons, radius)
 
     @classmethod
-    def rigid(cls, length: float) -> "Segment":
+    def rigid(cls, length: float, radius: float = 0.0) -> "Segment":
         """A straight segment of fixed ``length``."""
         lo, hi = _length_range(length)
-        return cls(SegmentType.RIGID, lo, hi)
+        return cls(SegmentType.RIGID, lo, hi, radius=radius)
 
     @classmethod
-    def prismatic(cls, length_min: float, length_max: float) -> "Segment":
+    def prismatic(cls, length_min: float, length_max: float, radius: float = 0.0) -> "Segment":
         """A straight segment along its base z axis with length in [min, max]."""
-        return cls(SegmentType.PRISMATIC, length_min, length_max)
+        return cls(SegmentType.PRISMATIC, length_min, length_max, radius=radius)
 
     @property
     def fixed_length(self) -> bool:

@@ -177,6 +177,12 @@ class SolveResult:
         return self._method
 
     @property
+    def clearance(self) -> Any:
+        """The body's least clearance to the scene (a ``Clearance``) when solved with
+        ``obstacles=``, else None."""
+        return None
+
+    @property
     def history(self) -> np.ndarray | None:
         if not self._has_history:
             return None

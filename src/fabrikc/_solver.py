@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ._avoid import DEFAULT_SEEDS
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import SOLVE_PACKED
@@ -18,6 +19,7 @@ from ._errors import InputError
 from ._model import Configuration, Robot
 from ._options import DEFAULT_MAX_ITER, Method, check_options
 from ._results import ForwardResult, SolveResult, UnreachableTarget
+from ._scene import Obstacle, Scene
 
 __all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "raise_input_fault"]
 
@@ -87,7 +89,7 @@ def initial_array(robot: Robot, initial: Any, *, check_finite: bool = True) -> n
     """
     if initial is None:
         return arrays_of(robot).straight
-    if type(initial) is SolveResult:
+    if isinstance(initial, SolveResult):
         initial = initial.configuration  # a previous result: its configuration
     if type(initial) is Configuration and initial.robot is robot:
         return initial._rows  # fast path (a control loop's previous result): already checked, read-only
@@ -127,6 +129,9 @@ def solve(
     method: Method = "fabrikc",
     history: bool = False,
     strict: bool = False,
+    obstacles: Scene | Sequence[Obstacle] | None = None,
+    margin: float = 0.0,
+    seeds: int = DEFAULT_SEEDS,
 ) -> SolveResult:
     """Solve the inverse kinematics for a tip position and pointing direction.
 
@@ -152,7 +157,24 @@ def solve(
         history: Record the error per iteration in ``SolveResult.history``.
         strict: Raise :class:`UnreachableTarget` instead of returning a
             non-converged result.
+        obstacles: A :class:`Scene` (any units) or obstacles in robot units: ``converged``
+            then also requires the body (each segment's ``radius`` around its backbone) to
+            clear every obstacle by ``margin``; the result carries ``clearance``, and a
+            target met only in collision ends as "in collision" with the configuration of
+            most clearance. A first step: the iteration does not yet see the obstacles; a
+            solution that collides is followed by up to ``seeds`` seeded restarts, all within
+            ``max_iter``.
+        margin: The clearance required, robot units (kept apart from the body radius).
+        seeds: Restarts tried among obstacles after the start's solution collides.
     """
+    if obstacles is not None:
+        from ._avoid import solve_among
+
+        options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method, "history": history}
+        cleared = solve_among(robot, position, direction, obstacles, margin, seeds, options)
+        if strict and not cleared.converged:
+            raise UnreachableTarget(cleared, cleared.position_error)
+        return cleared
     arrays = arrays_of(robot)
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
     x, y, z, zx, zy, zz = target = target_floats(position, direction)

@@ -107,6 +107,8 @@ def _robot_dict(robot: Robot) -> dict[str, Any]:
             item["max_bend_deg"] = seg.max_bend_deg
         if seg.tendons is not None:
             item["tendons"] = {"angles_deg": list(seg.tendons.angles_deg), "radius": seg.tendons.radius, "routing": seg.tendons.routing}
+        if seg.radius:
+            item["radius"] = seg.radius
         segments.append(item)
     return {"name": robot.name, "units": robot.units, "base_position": list(robot.base_position),
             "base_rotation": [list(r) for r in robot.base_rotation], "segments": segments}

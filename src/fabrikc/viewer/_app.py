@@ -19,11 +19,14 @@ from typing import Any
 import numpy as np
 
 from .._actuation import actuation
+from .._clearance import Clearance
 from .._model import Configuration, Robot, SegmentType
 from .._options import DEFAULT_MAX_ITER, METHODS
 from .._path import PathResult, solve_path
 from .._results import SolveResult
+from .._scene import Scene
 from .._solver import forward, solve
+from ._obstacles import ObstacleDrawing
 from ._scene import RobotDrawing, SceneFrame, wxyz_of, z_axis_of
 
 __all__ = ["Viewer"]
@@ -42,9 +45,12 @@ class Viewer:
         url: Where the page is served.
         configuration: The configuration drawn now.
         result: The last solve (None before the first).
+        scene, margin: The obstacles (in robot units) the solves keep the body clear of, or None.
+        least: The drawn configuration's least clearance to the scene (None without one).
     """
 
-    def __init__(self, robot: Robot, *, host: str = "127.0.0.1", port: int = 8080, path: tuple[np.ndarray, np.ndarray | None] | None = None) -> None:
+    def __init__(self, robot: Robot, *, host: str = "127.0.0.1", port: int = 8080, path: tuple[np.ndarray, np.ndarray | None] | None = None,
+                 scene: Scene | None = None, margin: float = 0.0) -> None:
         import viser
 
         self.robot = robot
@@ -61,6 +67,10 @@ class Viewer:
         camera.up = (0.0, 0.0, 1.0)
         start = _start_pose(robot)
         self.drawing = RobotDrawing(self.server.scene, robot, self.frame, start)
+        self.scene = None if scene is None else scene.in_units(robot.units)
+        self.margin = margin
+        self.obstacles = None if self.scene is None else ObstacleDrawing(self.server.scene, self.scene, self.frame, margin)
+        self.least: Clearance | None = None if self.obstacles is None else self.obstacles.update(start)
         tip = forward(robot, start).frames[-1]
         self.gizmo = self.server.scene.add_transform_controls("/target", scale=0.15, position=tuple(self.frame.to_scene(tip[:3, 3])),
                                                               wxyz=tuple(wxyz_of(tip[:3, :3])))
@@ -120,6 +130,7 @@ class Viewer:
         cfg = self.path.configuration(i)
         with self._lock:
             self.drawing.update(cfg)
+            self._update_obstacles(cfg)
             self.gizmo.position = tuple(self.frame.to_scene(self.path_positions[i]))
         state = "jump" if self.path.jump[i] else ("converged" if self.path.converged[i] else self.path.reason(i))
         self.status.content = (f"**waypoint {i + 1}/{len(self.path)}**: {state}, error {self.path.position_error[i]:.3g} "
@@ -145,15 +156,17 @@ class Viewer:
         """Solve for the gizmo's pose (its position; its z axis as the direction when that is on) and draw the solution."""
         position = self.frame.to_world(self.gizmo.position)
         direction = z_axis_of(self.gizmo.wxyz) if self.with_direction.value else None
+        among: dict[str, Any] = {} if self.scene is None else {"obstacles": self.scene, "margin": self.margin}
         t0 = time.perf_counter()
         result = solve(self.robot, position, direction, initial=self.result,
-                       method=str(self.method.value), max_iter=int(self.max_iter.value))  # type: ignore[arg-type]
+                       method=str(self.method.value), max_iter=int(self.max_iter.value), **among)  # type: ignore[arg-type]
         if not result.converged and self.result is not None:  # from the last solution it failed: try the default start
-            result = solve(self.robot, position, direction, method=str(self.method.value), max_iter=int(self.max_iter.value))  # type: ignore[arg-type]
+            result = solve(self.robot, position, direction, method=str(self.method.value), max_iter=int(self.max_iter.value), **among)  # type: ignore[arg-type]
         seconds = time.perf_counter() - t0
         with self._lock:
             self.result = result if result.converged else self.result
             self.drawing.update(result.configuration)
+            self._update_obstacles(result.configuration)
         self._show_status(result, seconds)
         self._sync_sliders(result.configuration)
         return result
@@ -169,6 +182,7 @@ class Viewer:
         tip = forward(self.robot, cfg).frames[-1]
         with self._lock:
             self.drawing.update(cfg)
+            self._update_obstacles(cfg)
             self.gizmo.position = tuple(self.frame.to_scene(tip[:3, 3]))
             self.gizmo.wxyz = tuple(wxyz_of(tip[:3, :3]))
         self._show_status(None, None)
@@ -189,13 +203,19 @@ class Viewer:
             lines = [f"segment {k}: " + ", ".join(f"{v:+.3f}" for v in t) for k, t in enumerate(act["tendons"]) if t]
             self.tendons.content = f"**tendon length changes** ({self.robot.units}, + = shorter)  \n" + "  \n".join(lines)
 
+    def _update_obstacles(self, cfg: Configuration) -> None:
+        if self.obstacles is not None:
+            self.least = self.obstacles.update(cfg)
+
     def _show_status(self, result: SolveResult | None, seconds: float | None) -> None:
+        clear = "" if self.least is None else f"  \nclearance {self.least.distance:.3g} {self.robot.units} (segment {self.least.segment})"
         if result is None:
-            self.status.content = "drag the target: every move is solved at once" if str(self.mode.value).startswith("IK") else "forward kinematics"
+            head = "drag the target: every move is solved at once" if str(self.mode.value).startswith("IK") else "forward kinematics"
+            self.status.content = head + clear
             return
         head = "**converged**" if result.converged else f"**not converged: {result.reason}**"
         self.status.content = (f"{head}  \nerror {result.position_error:.3g} {self.robot.units}, {result.iterations} iterations, "
-                               f"{1e6 * (seconds or 0.0):.0f} µs per solve ({result.method})")
+                               f"{1e6 * (seconds or 0.0):.0f} µs per solve ({result.method})" + clear)
 
     def stop(self) -> None:
         """Stop serving."""

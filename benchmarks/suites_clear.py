@@ -1,0 +1,91 @@
+"""Suite among obstacles (issue 14): CR-Solver's sphere scenes and robots
+(benchmarks/data/crsolver), every answer checked by a clearance computed here from the
+independent forward kinematics (``_reference``), not by the solver's word."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+import fabrikc
+from _reference import tip_poses
+from common import DATA
+
+CRSOLVER = DATA / "crsolver"
+SCENES = ("cube", "octahedron", "icosahedron", "lattice", "random")
+ROBOTS = ("cr3", "cr4", "cr5", "cr6", "cr3x", "cr4x", "cr5x", "cr6x")
+_SAMPLES = 2001  # backbone points per segment in the check
+
+
+@dataclass(frozen=True)
+class SceneRow:
+    robot: str
+    scene: str
+    targets: int
+    success: float
+    in_collision: int
+    median_us: float
+    p99_us: float
+    mean_restarts: float
+    blind_clear: float
+
+
+def verified_clear(robot: fabrikc.Robot, cfg: np.ndarray, scene: fabrikc.Scene) -> bool:
+    """Clearance >= 0 for sure: backbone points of every segment by the independent forward
+    kinematics, and the 1-Lipschitz bound over the gaps between them (h/2)."""
+    centers = np.array([ob.center for ob in scene.obstacles])
+    radii = np.array([ob.radius for ob in scene.obstacles])
+    for i, seg in enumerate(robot.segments):
+        s = np.linspace(0.0, cfg[i, 2], _SAMPLES)
+        partial = np.repeat(cfg[None], _SAMPLES, axis=0)
+        partial[:, i, 2] = s
+        partial[:, i, 0] = cfg[i, 0] * s / cfg[i, 2]
+        partial[:, i + 1 :, 2] = 0.0
+        p, _ = tip_poses(robot, partial)
+        gap = np.linalg.norm(p[:, None, :] - centers[None], axis=2) - radii - seg.radius
+        if gap.min() - cfg[i, 2] / (_SAMPLES - 1) / 2 < 0.0:
+            return False
+    return True
+
+
+def _pose_ok(robot, cfg, position, direction, tol, angle_tol) -> bool:
+    p, z = tip_poses(robot, cfg[None])
+    angle = np.arctan2(np.linalg.norm(np.cross(z[0], direction)), z[0] @ direction)
+    limits = all(seg.length_min - 1e-12 <= cfg[i, 2] <= seg.length_max + 1e-12 and
+                 (seg.max_bend_deg is None or cfg[i, 0] <= np.radians(seg.max_bend_deg) + 1e-12) for i, seg in enumerate(robot.segments))
+    return bool(np.linalg.norm(p[0] - position) <= tol and angle <= angle_tol and limits)
+
+
+def bench_obstacles(count: int, report) -> list[SceneRow]:
+    """The first ``count`` targets of every robot × scene file, one ``solve(..., obstacles=)``
+    each (position + direction, tol 1e-5 m); success = tip within 1e-5 m, direction within
+    1e-6 rad, limits kept, and the body clear (verified_clear). ``blind_clear``: the share of
+    obstacle-blind solves (the same call without the scene) that happen to be clear."""
+    rows = []
+    for name in ROBOTS:
+        robot = fabrikc.load_robot(CRSOLVER / "robots" / f"{name}.toml")
+        for scene_name in SCENES:
+            scene = fabrikc.load_scene(CRSOLVER / "scenes" / f"{scene_name}.toml")
+            targets = np.loadtxt(CRSOLVER / f"{name}_{scene_name}.csv", delimiter=",", skiprows=1)[:count]
+            fabrikc.solve(robot, targets[0, :3], targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
+            ok, collide, times, restarts, blind = 0, 0, [], [], 0
+            for row in targets:
+                position, direction = row[:3], row[3:] / np.linalg.norm(row[3:])
+                t0 = time.perf_counter()
+                r = fabrikc.solve(robot, position, direction, obstacles=scene, tol=1e-5)
+                times.append(time.perf_counter() - t0)
+                cfg = r.configuration.as_array()
+                ok += bool(r.converged and _pose_ok(robot, cfg, position, direction, 1e-5, 1e-6) and verified_clear(robot, cfg, scene))
+                collide += r.reason == "in collision"
+                restarts.append(r.restarts)
+                b = fabrikc.solve(robot, position, direction, tol=1e-5)
+                blind += bool(b.converged and verified_clear(robot, b.configuration.as_array(), scene))
+            t = np.array(times) * 1e6
+            row_ = SceneRow(name, scene_name, len(targets), ok / len(targets), collide, float(np.median(t)), float(np.percentile(t, 99)),
+                            float(np.mean(restarts)), blind / len(targets))
+            report(f"obstacles {name}/{scene_name}: success {row_.success:.4f}, median {row_.median_us:.0f} us, p99 {row_.p99_us:.0f} us, "
+                   f"blind clear {row_.blind_clear:.2f}")
+            rows.append(row_)
+    return rows

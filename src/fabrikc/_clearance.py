@@ -1,0 +1,189 @@
+"""Clearance: how far the robot's body stays from the obstacles of a scene.
+
+The body of segment i is its backbone (an arc of constant curvature, or a straight line) swept
+by a ball of radius ``Segment.radius``. Its clearance to an obstacle is the minimum over the
+backbone of the obstacle's signed distance minus that radius; the robot's clearance is the
+minimum over every segment and obstacle. Nothing is sampled:
+
+* to a sphere, the distance from its centre to the arc in closed form (the nearest point of
+  the arc's circle, clamped to the arc's angle range, else an end point);
+* to any other obstacle, a certified minimisation: along the backbone, parametrised by arc
+  length, the signed distance is 1-Lipschitz, so an interval [a, b] with values f(a), f(b)
+  holds no value below (f(a) + f(b) - (b - a)) / 2; intervals that could hold the minimum are
+  split until none can beat the best value found by more than ``TOL`` (relative to the
+  robot's length), in a bounded number of rounds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._model import Configuration, Robot, SegmentType
+from ._scene import Obstacle, Scene, Sphere, as_scene
+
+__all__ = ["Clearance", "clearance", "backbone_points", "point_at", "TOL"]
+
+#: Certified accuracy of a clearance, relative to the robot's longest reach (sum of the
+#: segments' maximum lengths).
+TOL = 1e-10
+
+# Below this bend the arc is taken as its chord: the closed form's circle radius L/θ loses
+# eps·L/θ to cancellation, the chord is off the arc by at most L·θ/8 (both ~1e-8·L here).
+_STRAIGHT_BELOW = 1e-7
+_ROUNDS = 64  # a bound on the refinement (each round shrinks the intervals fourfold)
+_KEEP = 64  # intervals kept per round (the flat cases, a backbone at constant distance)
+
+
+@dataclass(frozen=True, slots=True)
+class Clearance:
+    """The body's least clearance to a scene and where it occurs.
+
+    Attributes:
+        distance: min over the body of (signed distance to an obstacle − body radius), robot
+            units; negative is a collision (the depth), ``inf`` for a scene with no obstacles.
+        segment: The segment where it occurs (None without obstacles).
+        s: Arc length from that segment's base, robot units.
+        obstacle: Index of the obstacle in the scene.
+    """
+
+    distance: float
+    segment: int | None
+    s: float | None
+    obstacle: int | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON ``"clearance"`` object (``distance`` null for a scene with no obstacles)."""
+        finite = math.isfinite(self.distance)
+        return {"distance": self.distance if finite else None, "segment": self.segment, "s": self.s, "obstacle": self.obstacle}
+
+
+@dataclass(frozen=True, slots=True)
+class _Piece:
+    """One segment's backbone in world coordinates: base ``origin`` (3,), ``end`` (3,), tangent
+    at the base ``tangent`` (3,), unit bending direction ``bend`` (3,), bend ``theta`` (rad),
+    ``length``."""
+
+    origin: np.ndarray
+    end: np.ndarray
+    tangent: np.ndarray
+    bend: np.ndarray
+    theta: float
+    length: float
+
+    def points(self, s: np.ndarray) -> np.ndarray:
+        """Backbone points at arc lengths s (k,) from the base, shape (k, 3) (eq. (1) along the arc)."""
+        x = self.theta * s / self.length if self.length > 0 else np.zeros_like(s)
+        along = s * np.sinc(x / np.pi)  # sin(κs)/κ, NaN-safe at κ = 0
+        across = s * np.sin(x / 2) * np.sinc(x / (2 * np.pi))  # (1 - cos κs)/κ
+        return np.asarray(self.origin + along[:, None] * self.tangent + across[:, None] * self.bend)
+
+
+def _pieces(configuration: Configuration) -> list[_Piece]:
+    from ._solver import forward
+
+    frames = forward(configuration.robot, configuration).frames
+    pieces = []
+    for i, seg in enumerate(configuration.robot.segments):
+        origin, tangent = frames[i, :3, 3], frames[i, :3, 2]
+        chord = frames[i + 1, :3, 3] - origin
+        across = chord - (chord @ tangent) * tangent
+        size = float(np.linalg.norm(across))
+        theta = float(configuration.theta[i]) if seg.type is SegmentType.CONTINUUM else 0.0
+        bend = across / size if size > 0.0 and theta > 0.0 else frames[i, :3, 0]
+        pieces.append(_Piece(origin, frames[i + 1, :3, 3], tangent, bend, theta, float(configuration.length[i])))
+    return pieces
+
+
+def backbone_points(robot: Robot, configuration: Configuration, per_segment: int = 64) -> list[np.ndarray]:
+    """Evenly spaced backbone points of every segment, each (per_segment, 3) (for drawing)."""
+    return [p.points(np.linspace(0.0, p.length, per_segment)) for p in _pieces(configuration)]
+
+
+def point_at(configuration: Configuration, segment: int, s: float) -> np.ndarray:
+    """The backbone point (3,) at arc length ``s`` along ``segment`` (where a Clearance occurs)."""
+    return np.asarray(_pieces(configuration)[segment].points(np.array([float(s)]))[0])
+
+
+def _to_spheres(piece: _Piece, centers: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(signed distances (m,) to the spheres' surfaces, arc lengths (m,) where they occur),
+    closed form: the nearest point of the arc's circle if it lies on the arc, else an end."""
+    length = piece.length
+    if piece.theta < _STRAIGHT_BELOW or length == 0.0:
+        rel = centers - piece.origin
+        s = np.clip(rel @ piece.tangent, 0.0, length)
+        off = rel - s[:, None] * piece.tangent
+        return np.sqrt(np.einsum("ij,ij->i", off, off)) - radii, s
+    rho = length / piece.theta
+    w = centers - (piece.origin + rho * piece.bend)  # from the arc's centre of curvature
+    a, b = -(w @ piece.bend), w @ piece.tangent  # in the arc's plane, angle 0 at the base
+    off_plane2 = np.maximum(np.einsum("ij,ij->i", w, w) - a * a - b * b, 0.0)
+    phi = np.arctan2(b, a)
+    on_arc = (phi >= 0.0) & (phi <= piece.theta)
+    inner = np.sqrt(off_plane2 + (np.hypot(a, b) - rho) ** 2)
+    to_base, to_end = centers - piece.origin, centers - piece.end
+    to_base = np.sqrt(np.einsum("ij,ij->i", to_base, to_base))
+    to_end = np.sqrt(np.einsum("ij,ij->i", to_end, to_end))
+    nearer_end = to_end < to_base
+    d = np.where(on_arc, inner, np.where(nearer_end, to_end, to_base))
+    return d - radii, np.where(on_arc, rho * phi, np.where(nearer_end, length, 0.0))
+
+
+def _certified_min(piece: _Piece, obstacle: Obstacle, tol: float) -> tuple[float, float]:
+    """(min over the backbone of the obstacle's signed distance, arc length where it occurs),
+    to within ``tol``, by the 1-Lipschitz bound (module docstring)."""
+    s = np.linspace(0.0, piece.length, 33)
+    v = obstacle.distance(piece.points(s))
+    k = int(np.argmin(v))
+    best, best_s = float(v[k]), float(s[k])
+    left, right, vl, vr = s[:-1], s[1:], v[:-1], v[1:]
+    for _ in range(_ROUNDS):
+        bound = (vl + vr - (right - left)) / 2.0
+        open_ = bound < best - tol
+        if not open_.any():
+            break
+        idx = np.flatnonzero(open_)
+        idx = idx[np.argsort(bound[idx])[:_KEEP]]
+        grid = left[idx, None] + (right[idx] - left[idx])[:, None] * np.linspace(0.0, 1.0, 5)
+        vals = np.empty_like(grid)
+        vals[:, 0], vals[:, -1] = vl[idx], vr[idx]
+        vals[:, 1:-1] = obstacle.distance(piece.points(grid[:, 1:-1].ravel())).reshape(len(idx), 3)
+        k = int(np.argmin(vals))
+        if vals.flat[k] < best:
+            best, best_s = float(vals.flat[k]), float(grid.flat[k])
+        left, right = grid[:, :-1].ravel(), grid[:, 1:].ravel()
+        vl, vr = vals[:, :-1].ravel(), vals[:, 1:].ravel()
+    return best, best_s
+
+
+def clearance(robot: Robot, configuration: Configuration, scene: Scene | Sequence[Obstacle]) -> Clearance:
+    """The least clearance of the robot's body in ``configuration`` to the scene's obstacles.
+
+    ``scene``: a :class:`Scene` (in any units: converted to the robot's) or a list of
+    obstacles in robot units. Exact for spheres, certified to ``TOL`` × the robot's reach for
+    the other obstacles (module docstring).
+    """
+    if configuration.robot is not robot:
+        configuration = Configuration(robot, configuration.theta, configuration.delta, configuration.length)
+    scene = as_scene(scene, robot.units)
+    best = Clearance(math.inf, None, None, None)
+    if not scene.obstacles:
+        return best
+    tol = TOL * sum(seg.length_max for seg in robot.segments)
+    spheres, centers, radii = scene.spheres()
+    others = [j for j, ob in enumerate(scene.obstacles) if not isinstance(ob, Sphere)]
+    for i, (piece, seg) in enumerate(zip(_pieces(configuration), robot.segments)):
+        if len(spheres):
+            d, s = _to_spheres(piece, centers, radii)
+            k = int(np.argmin(d))
+            if d[k] - seg.radius < best.distance:
+                best = Clearance(float(d[k]) - seg.radius, i, float(s[k]), int(spheres[k]))
+        for j in others:
+            dj, sj = _certified_min(piece, scene.obstacles[j], tol)
+            if dj - seg.radius < best.distance:
+                best = Clearance(dj - seg.radius, i, sj, j)
+    return best

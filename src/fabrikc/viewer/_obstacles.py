@@ -1,0 +1,70 @@
+"""A scene's obstacles in the viser view, each coloured by its own clearance to the body, and
+the body's point of least clearance marked."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .._clearance import clearance, point_at
+from .._model import Configuration
+from .._scene import Box, Capsule, HalfSpace, Scene, Sphere
+from ._scene import SceneFrame, wxyz_of
+
+__all__ = ["ObstacleDrawing"]
+
+_CLEAR, _NEAR, _HIT = (150, 150, 150), (240, 160, 40), (215, 40, 40)
+
+
+def _rotation_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) taking z to the unit vector ``axis``."""
+    z = axis / np.linalg.norm(axis)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+class ObstacleDrawing:
+    """The scene nodes of the obstacles (in the robot's units), recoloured by :meth:`update`."""
+
+    def __init__(self, api: Any, scene: Scene, frame: SceneFrame, margin: float) -> None:
+        self.scene, self.frame, self.margin = scene, frame, margin
+        self.handles: list[list[Any]] = [self._add(api, f"/obstacles/{j}", ob) for j, ob in enumerate(scene.obstacles)]
+        self.marker = api.add_icosphere("/obstacles/least_clearance", radius=0.012, color=_HIT)
+
+    def _add(self, api: Any, name: str, ob: Any) -> list[Any]:
+        k, at = self.frame.scale, self.frame.to_scene
+        if isinstance(ob, Sphere):
+            return [api.add_icosphere(name, radius=ob.radius * k, color=_CLEAR, position=tuple(at(ob.center)), opacity=0.6)]
+        if isinstance(ob, Box):
+            return [api.add_box(name, color=_CLEAR, dimensions=tuple(ob.size * k), wxyz=tuple(wxyz_of(ob.rotation.T)),
+                                position=tuple(at(ob.center)), opacity=0.6)]
+        if isinstance(ob, Capsule):
+            axis = ob.end - ob.start
+            length = float(np.linalg.norm(axis))
+            parts = [api.add_icosphere(f"{name}/{end}", radius=ob.radius * k, color=_CLEAR, position=tuple(at(p)), opacity=0.6)
+                     for end, p in (("start", ob.start), ("end", ob.end))]
+            if length > 0.0:
+                parts.append(api.add_cylinder(f"{name}/body", radius=ob.radius * k, height=length * k, color=_CLEAR,
+                                              wxyz=tuple(wxyz_of(_rotation_to(axis))), position=tuple(at((ob.start + ob.end) / 2)), opacity=0.6))
+            return parts
+        if isinstance(ob, HalfSpace):  # a thin slab of the plane, two reaches wide, on the blocked side
+            rot = _rotation_to(ob.normal)
+            return [api.add_box(name, color=_CLEAR, dimensions=(2.0, 2.0, 0.01), wxyz=tuple(wxyz_of(rot)),
+                                position=tuple(at(ob.point) - 0.005 * ob.normal), opacity=0.35)]
+        raise TypeError(f"not an obstacle: {ob!r}")
+
+    def update(self, configuration: Configuration) -> Any:
+        """Recolour every obstacle by its clearance to the body and mark the least; returns it."""
+        robot = configuration.robot
+        for ob, parts in zip(self.scene.obstacles, self.handles):
+            d = clearance(robot, configuration, [ob]).distance
+            colour = _HIT if d < self.margin else _NEAR if d < self.margin + 0.05 * robot.reach else _CLEAR
+            for part in parts:
+                part.color = colour
+        least = clearance(robot, configuration, self.scene)
+        if least.segment is not None and least.s is not None:
+            self.marker.position = tuple(self.frame.to_scene(point_at(configuration, least.segment, least.s)))
+        return least

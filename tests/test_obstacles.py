@@ -1,0 +1,194 @@
+"""Scenes, clearance and solving among obstacles (issue 14, first step).
+
+Clearance is checked against a dense sampling written here from the independent forward
+kinematics of benchmarks/_reference (the backbone of segment i at arc length s is the tip of
+the chain cut there, bent by θ·s/L), never against the solver's own geometry."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import fabrikc
+from benchmarks._reference import tip_poses
+from fabrikc import Box, Capsule, HalfSpace, Scene, Segment, Sphere
+from fabrikc.cli import main
+
+CRSOLVER = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "crsolver"
+
+
+def sampled_clearance(robot, cfg, obstacles, k=4001):
+    """min over k backbone points per segment of (signed distance − body radius)."""
+    rows = cfg.as_array()
+    best = np.inf
+    for i, seg in enumerate(robot.segments):
+        s = np.linspace(0.0, rows[i, 2], k)
+        cut = np.repeat(rows[None], k, axis=0)
+        cut[:, i, 2] = s
+        cut[:, i, 0] = rows[i, 0] * s / rows[i, 2]
+        cut[:, i + 1 :, 2] = 0.0
+        points, _ = tip_poses(robot, cut)
+        for ob in obstacles:
+            best = min(best, float(ob.distance(points).min()) - seg.radius)
+    return best
+
+
+def _robot(radius=0.5):
+    return fabrikc.Robot((Segment.continuum(40.0, 120.0, radius=radius), Segment.continuum((20.0, 50.0), 150.0, radius=radius),
+                          Segment.rigid(10.0, radius=radius)))
+
+
+def _rotation(rng):
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+def _obstacles(rng):
+    return [Sphere(rng.uniform(-60, 60, 3) + [0, 0, 50], rng.uniform(1, 20)),
+            Capsule(rng.uniform(-60, 60, 3) + [0, 0, 50], rng.uniform(-60, 60, 3) + [0, 0, 50], rng.uniform(0, 10)),
+            HalfSpace(rng.uniform(-20, 20, 3), rng.normal(size=3)),
+            Box(rng.uniform(-60, 60, 3) + [0, 0, 50], rng.uniform(1, 30, 3), _rotation(rng))]
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_clearance_is_the_least_over_the_whole_body(seed):
+    rng = np.random.default_rng(seed)
+    robot = _robot(rng.uniform(0, 3))
+    cfg = fabrikc.random_configuration(robot, rng)
+    for ob in _obstacles(rng):
+        got = fabrikc.clearance(robot, cfg, [ob])
+        want = sampled_clearance(robot, cfg, [ob])
+        spacing = max(cfg.length) / 4000
+        # the exact minimum is at most the sampled one, and within the spacing's reach of it
+        assert want - spacing / 2 - 1e-9 <= got.distance <= want + 1e-7, type(ob).__name__
+        # where it says: the backbone point at (segment, s) is that far from the obstacle
+        rows = cfg.as_array()
+        cut = rows.copy()
+        i, s = got.segment, got.s
+        cut[i, 2], cut[i, 0], cut[i + 1 :, 2] = s, rows[i, 0] * s / rows[i, 2], 0.0
+        point, _ = tip_poses(robot, cut[None])
+        assert float(ob.distance(point)[0]) - robot.segments[i].radius == pytest.approx(got.distance, abs=1e-7)
+
+
+def test_clearance_in_closed_form_cases():
+    robot = fabrikc.Robot((Segment.continuum(10.0, 179.0, radius=1.0),))
+    straight = fabrikc.Configuration(robot, [0.0], [0.0], [10.0])
+    assert fabrikc.clearance(robot, straight, [Sphere([5.0, 0.0, 4.0], 2.0)]).distance == pytest.approx(2.0)  # 5 - 2 - 1
+    half = fabrikc.Configuration(robot, [np.pi], [0.0], [10.0])  # a half circle of radius 10/π
+    rho = 10.0 / np.pi
+    centre = fabrikc.forward(robot, half).frames[1, :3, 3] / 2  # the circle's centre, halfway from base to tip
+    got = fabrikc.clearance(robot, half, [Sphere(centre, 0.5)])
+    assert got.distance == pytest.approx(rho - 0.5 - 1.0, abs=1e-12)  # every arc point is rho away: the flat case
+    floor = fabrikc.clearance(robot, straight, [HalfSpace([0, 0, -3.0], [0, 0, 2.0])])
+    assert (floor.distance, floor.s) == (pytest.approx(2.0), pytest.approx(0.0))
+    inside = fabrikc.clearance(robot, straight, [Box([0, 0, 5.0], [4.0, 4.0, 20.0])])
+    assert inside.distance == pytest.approx(-3.0)  # the backbone 2 deep inside, minus the radius
+    assert fabrikc.clearance(robot, straight, Scene(())).to_dict() == {"distance": None, "segment": None, "s": None, "obstacle": None}
+
+
+def test_a_scene_in_other_units_is_converted():
+    robot = _robot()
+    cfg = fabrikc.random_configuration(robot, np.random.default_rng(4))
+    in_mm = fabrikc.clearance(robot, cfg, Scene((Sphere([10.0, 0.0, 60.0], 5.0),), "mm"))
+    in_cm = fabrikc.clearance(robot, cfg, Scene((Sphere([1.0, 0.0, 6.0], 0.5),), "cm"))
+    assert in_cm.distance == pytest.approx(in_mm.distance, abs=1e-12)
+
+
+def test_the_scene_file_reads_every_type(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('units = "cm"\n'
+                    '[[obstacles]]\ntype = "sphere"\ncenter = [1, 2, 3]\nradius = 1\n'
+                    '[[obstacles]]\ntype = "capsule"\nstart = [0, 0, 0]\nend = [0, 0, 1]\nradius = 0.5\n'
+                    '[[obstacles]]\ntype = "halfspace"\npoint = [0, 0, 0]\nnormal = [0, 0, 3]\n'
+                    '[[obstacles]]\ntype = "box"\ncenter = [0, 0, 0]\nsize = [1, 2, 3]\nrotation = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]\n')
+    scene = fabrikc.load_scene(path)
+    assert scene.units == "cm" and [ob.type for ob in scene.obstacles] == ["sphere", "capsule", "halfspace", "box"]
+    assert np.allclose(scene.obstacles[2].normal, [0, 0, 1])
+    assert scene.obstacles[3].distance(np.array([[0.0, 0.0, 0.0]]))[0] == pytest.approx(-0.5)
+
+
+@pytest.mark.parametrize("body, message", [
+    ('[[obstacles]]\ntype = "sphere"\ncentre = [0, 0, 0]\nradius = 1\n', r"s\.toml: obstacles\[0\]\.centre: unknown key 'centre' \(did you mean center\?\)"),
+    ('[[obstacles]]\ntype = "cone"\n', r"obstacles\[0\]\.type: unknown obstacle type 'cone' \(one of sphere, capsule, halfspace, box\)"),
+    ('[[obstacles]]\ntype = "sphere"\ncenter = [0, 0, 0]\nradius = -1\n', r"obstacles\[0\]\.radius: must be >= 0, got -1"),
+    ('[[obstacles]]\ntype = "halfspace"\npoint = [0, 0, 0]\nnormal = [0, 0, 0]\n', r"obstacles\[0\]\.normal: must not be the zero vector"),
+    ('[[obstacles]]\ntype = "sphere"\ncenter = [0, 0]\nradius = 1\n', r"obstacles\[0\]\.center: must be three finite numbers"),
+    ('[[obstacles]]\ntype = "box"\ncenter = [0, 0, 0]\nsize = [1, 1, 1]\nrotation = [[2, 0, 0], [0, 1, 0], [0, 0, 1]]\n',
+     r"obstacles\[0\]\.rotation: must be a rotation"),
+    ('[[obstacles]]\ntype = "capsule"\nstart = [0, 0, 0]\nradius = 1\n', r"obstacles\[0\]\.end: missing end"),
+    ('units = "mm"\nobstacle = []\n', r"s\.toml: obstacle: unknown key 'obstacle' \(did you mean obstacles\?\)"),
+    ('units = "furlong"\n', r"s\.toml: units: unknown units 'furlong'"),
+])
+def test_bad_scene_files_name_the_field(tmp_path, body, message, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(body)
+    with pytest.raises(fabrikc.InputError, match=message):
+        fabrikc.load_scene(path)
+    assert main(["solve", str(CRSOLVER / "robots" / "cr3.toml"), "--target", "0", "0", "2", "--scene", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_a_negative_body_radius_is_an_error(tmp_path):
+    path = tmp_path / "r.toml"
+    path.write_text('[[segments]]\ntype = "continuum"\nlength = 10\nradius = -1\n')
+    with pytest.raises(fabrikc.RobotError, match=r"r\.toml: segments\[0\]\.radius: radius must be a finite number >= 0, got -1"):
+        fabrikc.load_robot(path)
+
+
+def _crsolver(robot, scene, count):
+    r = fabrikc.load_robot(CRSOLVER / "robots" / f"{robot}.toml")
+    s = fabrikc.load_scene(CRSOLVER / "scenes" / f"{scene}.toml")
+    return r, s, np.loadtxt(CRSOLVER / f"{robot}_{scene}.csv", delimiter=",", skiprows=1)[:count]
+
+
+def test_solutions_among_obstacles_clear_the_scene():
+    robot, scene, targets = _crsolver("cr4x", "octahedron", 25)
+    blind_collides = 0
+    for row in targets:
+        r = fabrikc.solve(robot, row[:3], row[3:], obstacles=scene, tol=1e-5)
+        assert r.converged, r.reason
+        assert r.clearance.distance >= 0.0
+        assert sampled_clearance(robot, r.configuration, scene.obstacles) >= r.clearance.distance - 1e-12
+        tip, z = tip_poses(robot, r.configuration.as_array()[None])
+        assert np.linalg.norm(tip[0] - row[:3]) <= 1e-5
+        blind = fabrikc.solve(robot, row[:3], row[3:], tol=1e-5)
+        blind_collides += fabrikc.clearance(robot, blind.configuration, scene).distance < 0
+        assert r.iterations <= fabrikc.DEFAULT_MAX_ITER
+    assert blind_collides > 5  # the scene matters: most obstacle-blind answers pass through a sphere
+
+
+def test_an_infeasible_query_is_in_collision_with_the_clearest_configuration():
+    robot = fabrikc.Robot((Segment.continuum(50.0, 90.0, radius=1.0),))
+    target = fabrikc.forward(robot, fabrikc.Configuration(robot, [0.6], [0.3], [50.0])).tip
+    wall = Sphere(target[:3, 3], 3.0)  # a sphere around the target: no body reaches it clear
+    r = fabrikc.solve(robot, target[:3, 3], target[:3, 2], obstacles=[wall], seeds=8)
+    assert not r.converged and r.reason == "in collision" and r.position_error < 1e-3
+    assert r.clearance.distance == pytest.approx(-4.0)
+    with pytest.raises(fabrikc.UnreachableTarget):
+        fabrikc.solve(robot, target[:3, 3], target[:3, 2], obstacles=[wall], seeds=8, strict=True)
+    assert fabrikc.solve(robot, target[:3, 3], target[:3, 2], obstacles=[wall], margin=-5.0).converged  # a margin below zero allows contact
+
+
+def test_without_obstacles_the_result_has_no_clearance(case1):
+    r = fabrikc.solve(case1, [51.9241, -25.2981, 95.2654], [0.9236, 0.0795, 0.375])
+    assert r.clearance is None and "clearance" not in r.to_dict()
+
+
+def test_the_command_line_reports_the_clearance(capsys):
+    robot, scene, targets = _crsolver("cr3", "lattice", 1)
+    args = ["solve", str(CRSOLVER / "robots" / "cr3.toml"), "--target", *map(str, targets[0, :3]), "--direction", *map(str, targets[0, 3:]),
+            "--scene", str(CRSOLVER / "scenes" / "lattice.toml"), "--tol", "1e-5"]
+    assert main(args) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["converged"] and set(obj["clearance"]) == {"distance", "segment", "s", "obstacle"} and obj["clearance"]["distance"] >= 0
+    assert main(args + ["--margin", "5"]) == 1  # five metres of clearance: none
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["reason"] == "in collision"
