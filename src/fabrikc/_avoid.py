@@ -1,33 +1,41 @@
 """Solving among obstacles: a solution counts only if the whole body clears the scene.
 
 A first step toward obstacle-aware FABRIKc: the reaching phases and the finish do not yet see
-the obstacles. What knows about them is the acceptance and the restarts: the solve from the
-caller's start is accepted if its body clears the scene by ``margin``; otherwise the solver
-restarts from seeded random configurations inside the limits (the same seeds every call),
-within the one ``max_iter`` budget, and returns the first solution that clears. A query whose
+the obstacles. What knows about them is the acceptance and the restarts. The solve from the
+caller's start is accepted if its body clears the scene by ``margin``. Otherwise the solver
+restarts from the robot's seed bank (``BANK`` random configurations inside the limits, the
+same for every call, with their tip poses, built once per robot): the ``seeds`` whose tips lie
+nearest the target, the target's direction counted too, and whose bodies clear the scene. A
+start bent and near the target goes straight to the finish (``solve``'s rule), so it lands on
+a solution near itself, clear as it is. All within the one ``max_iter`` budget; a query whose
 every converged solution collides ends as "in collision" with the one of most clearance.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
 
 from ._clearance import Clearance, clearance
+from ._compiled import arrays_of
+from ._core.clearance import many_clearances
+from ._core.entry import forward_tips
 from ._errors import InputError
-from ._model import Robot
+from ._model import Configuration, Robot
 from ._results import SolveResult
 from ._sampling import random_configurations
 from ._scene import Obstacle, Scene, as_scene
 
 __all__ = ["ClearedResult", "solve_among", "DEFAULT_SEEDS"]
 
-#: Seeded restarts tried after the caller's start when its solution collides.
+#: Restarts tried after the caller's start when its solution collides.
 DEFAULT_SEEDS = 64
-_SEED = 20261217  # the seeds are the same for every call: a query's answer is repeatable
+#: Configurations in a robot's seed bank.
+BANK = 4096
+_SEED = 20261217  # the bank is the same for every call: a query's answer is repeatable
 
 
 class ClearedResult(SolveResult):
@@ -88,9 +96,8 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     if result.converged and best_clear.distance >= margin or result.reason in ("beyond reach", "outside the bending limits"):
         return ClearedResult(best, best_clear, margin, used, restarts)
     options.pop("initial", None)
-    starts = random_configurations(robot, seeds, np.random.default_rng(_SEED))
     best_converged = result.converged
-    for start in starts:
+    for start in _nearest_clear_seeds(robot, scene, position, direction, margin, seeds):
         if used >= budget:
             break
         trial = solve(robot, position, direction, initial=start, max_iter=budget - used, **options)
@@ -103,3 +110,55 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         if not best_converged or clear.distance > best_clear.distance:
             best, best_clear, best_converged = trial, clear, True
     return ClearedResult(best, best_clear, margin, used, restarts)
+
+
+def _seed_bank(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """The robot's seed bank: configurations (BANK, n, 3) and their tip poses (BANK, 6)."""
+    bank = robot._derived.get("seed_bank")
+    if bank is None:
+        cfgs = random_configurations(robot, BANK, np.random.default_rng(_SEED))
+        tips = np.empty((BANK, 6))
+        forward_tips(arrays_of(robot).blob, cfgs, tips)
+        cfgs.setflags(write=False)  # the same array type as a Configuration's rows: one compiled clearance
+        tips.setflags(write=False)
+        bank = (cfgs, tips)
+        robot._derived["seed_bank"] = bank
+    return bank
+
+
+def _bank_clearances(robot: Robot, scene: Scene) -> np.ndarray:
+    """The clearance of every bank configuration to the scene's spheres (BANK,), kept on the
+    robot for the last scene it met (a control loop among fixed obstacles checks the bank once)."""
+    kept = robot._derived.get("bank_clearances")
+    if kept is not None and kept[0] is scene:
+        known: np.ndarray = kept[1]
+        return known
+    cfgs, _ = _seed_bank(robot)
+    arrays = arrays_of(robot)
+    out = np.empty(len(cfgs))
+    many_clearances(arrays.table, arrays.base, cfgs, arrays.body, scene.spheres()[1], out)
+    out.setflags(write=False)
+    robot._derived["bank_clearances"] = (scene, out)
+    return out
+
+
+def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: Any, margin: float, count: int) -> Iterator[np.ndarray]:
+    """Up to ``count`` bank configurations, nearest the target first, whose bodies clear the scene."""
+    cfgs, tips = _seed_bank(robot)
+    p = np.asarray(position, dtype=float)
+    score = np.einsum("ij,ij->i", tips[:, :3] - p, tips[:, :3] - p) / robot.reach**2
+    if direction is not None:
+        z = np.asarray(direction, dtype=float)
+        score += 1.0 - tips[:, 3:] @ (z / np.linalg.norm(z))  # a quarter turn off weighs as a reach away
+    if len(scene.spheres()[0]) == len(scene.obstacles):
+        clear = np.flatnonzero(_bank_clearances(robot, scene) >= margin)
+        nearest = clear[np.argsort(score[clear])[:count]]
+        yield from (cfgs[k] for k in nearest)
+        return
+    given = 0  # other obstacles: the numpy clearance, seed by seed, nearest first
+    for k in np.argsort(score):
+        if given == count:
+            return
+        if clearance(robot, Configuration._trusted(robot, cfgs[k]), scene).distance >= margin:
+            given += 1
+            yield cfgs[k]

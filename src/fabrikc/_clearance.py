@@ -6,7 +6,8 @@ backbone of the obstacle's signed distance minus that radius; the robot's cleara
 minimum over every segment and obstacle. Nothing is sampled:
 
 * to a sphere, the distance from its centre to the arc in closed form (the nearest point of
-  the arc's circle, clamped to the arc's angle range, else an end point);
+  the arc's circle, clamped to the arc's angle range, else an end point), compiled
+  (``_core.clearance``);
 * to any other obstacle, a certified minimisation: along the backbone, parametrised by arc
   length, the signed distance is 1-Lipschitz, so an interval [a, b] with values f(a), f(b)
   holds no value below (f(a) + f(b) - (b - a)) / 2; intervals that could hold the minimum are
@@ -23,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from ._compiled import arrays_of
+from ._core.clearance import sphere_clearance
 from ._model import Configuration, Robot, SegmentType
 from ._scene import Obstacle, Scene, Sphere, as_scene
 
@@ -32,9 +35,6 @@ __all__ = ["Clearance", "clearance", "backbone_points", "point_at", "TOL"]
 #: segments' maximum lengths).
 TOL = 1e-10
 
-# Below this bend the arc is taken as its chord: the closed form's circle radius L/θ loses
-# eps·L/θ to cancellation, the chord is off the arc by at most L·θ/8 (both ~1e-8·L here).
-_STRAIGHT_BELOW = 1e-7
 _ROUNDS = 64  # a bound on the refinement (each round shrinks the intervals fourfold)
 _KEEP = 64  # intervals kept per round (the flat cases, a backbone at constant distance)
 
@@ -109,30 +109,6 @@ def point_at(configuration: Configuration, segment: int, s: float) -> np.ndarray
     return np.asarray(_pieces(configuration)[segment].points(np.array([float(s)]))[0])
 
 
-def _to_spheres(piece: _Piece, centers: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(signed distances (m,) to the spheres' surfaces, arc lengths (m,) where they occur),
-    closed form: the nearest point of the arc's circle if it lies on the arc, else an end."""
-    length = piece.length
-    if piece.theta < _STRAIGHT_BELOW or length == 0.0:
-        rel = centers - piece.origin
-        s = np.clip(rel @ piece.tangent, 0.0, length)
-        off = rel - s[:, None] * piece.tangent
-        return np.sqrt(np.einsum("ij,ij->i", off, off)) - radii, s
-    rho = length / piece.theta
-    w = centers - (piece.origin + rho * piece.bend)  # from the arc's centre of curvature
-    a, b = -(w @ piece.bend), w @ piece.tangent  # in the arc's plane, angle 0 at the base
-    off_plane2 = np.maximum(np.einsum("ij,ij->i", w, w) - a * a - b * b, 0.0)
-    phi = np.arctan2(b, a)
-    on_arc = (phi >= 0.0) & (phi <= piece.theta)
-    inner = np.sqrt(off_plane2 + (np.hypot(a, b) - rho) ** 2)
-    to_base, to_end = centers - piece.origin, centers - piece.end
-    to_base = np.sqrt(np.einsum("ij,ij->i", to_base, to_base))
-    to_end = np.sqrt(np.einsum("ij,ij->i", to_end, to_end))
-    nearer_end = to_end < to_base
-    d = np.where(on_arc, inner, np.where(nearer_end, to_end, to_base))
-    return d - radii, np.where(on_arc, rho * phi, np.where(nearer_end, length, 0.0))
-
-
 def _certified_min(piece: _Piece, obstacle: Obstacle, tol: float) -> tuple[float, float]:
     """(min over the backbone of the obstacle's signed distance, arc length where it occurs),
     to within ``tol``, by the 1-Lipschitz bound (module docstring)."""
@@ -174,14 +150,16 @@ def clearance(robot: Robot, configuration: Configuration, scene: Scene | Sequenc
     if not scene.obstacles:
         return best
     tol = TOL * sum(seg.length_max for seg in robot.segments)
-    spheres, centers, radii = scene.spheres()
+    spheres, packed = scene.spheres()
+    if len(spheres):
+        arrays = arrays_of(robot)
+        out = np.empty(4)
+        sphere_clearance(arrays.table, arrays.base, configuration._rows, arrays.body, packed, out)
+        best = Clearance(float(out[0]), int(out[1]), float(out[2]), int(spheres[int(out[3])]))
     others = [j for j, ob in enumerate(scene.obstacles) if not isinstance(ob, Sphere)]
+    if not others:
+        return best
     for i, (piece, seg) in enumerate(zip(_pieces(configuration), robot.segments)):
-        if len(spheres):
-            d, s = _to_spheres(piece, centers, radii)
-            k = int(np.argmin(d))
-            if d[k] - seg.radius < best.distance:
-                best = Clearance(float(d[k]) - seg.radius, i, float(s[k]), int(spheres[k]))
         for j in others:
             dj, sj = _certified_min(piece, scene.obstacles[j], tol)
             if dj - seg.radius < best.distance:

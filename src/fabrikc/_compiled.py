@@ -32,6 +32,7 @@ class RobotArrays(NamedTuple):
     m: int  # continuum segments
     out_size: int  # a solve's output array without a history (layout.output_size)
     default_tol: float  # 1e-3 mm in the robot's units (_options.default_tol)
+    body: np.ndarray  # (n,): each segment's body radius (Segment.radius)
 
 
 def arrays_of(robot: Robot) -> RobotArrays:
@@ -53,8 +54,9 @@ def _build(robot: Robot) -> RobotArrays:
     base[:3, 3] = robot.base_position
     blob = pack_blob(base, table)
     straight = robot.straight()._rows
-    for arr in (table, base, blob):
+    body = np.array([s.radius for s in robot.segments], dtype=float)
+    for arr in (table, base, blob, body):
         arr.setflags(write=False)
     m = sum(1 for s in robot.segments if s.type is SegmentType.CONTINUUM)
-    return RobotArrays(blob, table, base, straight, m, output_size(robot.n_segments), default_tol(robot.mm_per_unit))
+    return RobotArrays(blob, table, base, straight, m, output_size(robot.n_segments), default_tol(robot.mm_per_unit), body)
 

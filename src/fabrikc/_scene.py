@@ -166,8 +166,8 @@ class Scene:
 
     obstacles: tuple[Obstacle, ...]
     units: str = "mm"
-    # the spheres packed for the vectorized clearance: indices (m,), centres (m, 3), radii (m,)
-    _spheres: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
+    # the spheres packed for the compiled clearance: indices (m,), rows [x, y, z, radius] (m, 4)
+    _spheres: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.units not in UNITS:
@@ -178,12 +178,12 @@ class Scene:
                 raise InputError(f"not an obstacle: {ob!r}", location=f"obstacles[{i}]")
         object.__setattr__(self, "obstacles", obstacles)
         index = np.array([i for i, ob in enumerate(obstacles) if isinstance(ob, Sphere)], dtype=np.int64)
-        centers = np.array([obstacles[i].center for i in index]).reshape(-1, 3)
-        radii = np.array([obstacles[i].radius for i in index], dtype=float)
-        object.__setattr__(self, "_spheres", (index, centers, radii))
+        packed = np.array([[*obstacles[i].center, obstacles[i].radius] for i in index], dtype=float).reshape(-1, 4)
+        packed.setflags(write=False)
+        object.__setattr__(self, "_spheres", (index, packed))
 
-    def spheres(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The spheres' indices in ``obstacles`` (m,), centres (m, 3) and radii (m,)."""
+    def spheres(self) -> tuple[np.ndarray, np.ndarray]:
+        """The spheres' indices in ``obstacles`` (m,) and rows [x, y, z, radius] (m, 4)."""
         return self._spheres
 
     def __len__(self) -> int:

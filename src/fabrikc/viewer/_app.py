@@ -164,11 +164,12 @@ class Viewer:
             result = solve(self.robot, position, direction, method=str(self.method.value), max_iter=int(self.max_iter.value), **among)  # type: ignore[arg-type]
         seconds = time.perf_counter() - t0
         with self._lock:
-            self.result = result if result.converged else self.result
             self.drawing.update(result.configuration)
             self._update_obstacles(result.configuration)
         self._show_status(result, seconds)
         self._sync_sliders(result.configuration)
+        if result.converged:  # last: whoever waits for a new result finds everything drawn
+            self.result = result
         return result
 
     def _on_slider(self, _event: Any) -> None:

@@ -1,0 +1,92 @@
+"""The body's clearance to spheres, compiled: the least over every segment's backbone of the
+distance to each sphere's surface, minus the segment's body radius (``docs/conventions.md``).
+
+Closed form per backbone and sphere: on an arc, the nearest point of the arc's circle to the
+sphere's centre when it lies within the arc's angle range, else the nearer end; on a straight
+backbone, the clamped projection. One pose in microseconds: the restarts among obstacles test
+every solution they find.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import entry_kernel, leaf_kernel
+from .geometry import forward_frames
+from .layout import Col, Kind
+from .vec3 import axpy, dot, mul, norm, row, sub
+
+__all__ = ["sphere_clearance", "many_clearances", "STRAIGHT_BELOW"]
+
+#: Below this bend an arc is taken as its chord: the circle radius L/θ loses eps·L/θ to
+#: cancellation, the chord is off the arc by at most L·θ/8 (both about 1e-8·L here).
+STRAIGHT_BELOW = 1e-7
+
+
+@leaf_kernel
+def _column(frames, i, c):
+    """Column c of frame i's upper rows: an axis (c < 3) or the origin (c = 3)."""
+    return (frames[i, 0, c], frames[i, 1, c], frames[i, 2, c])
+
+
+@leaf_kernel
+def _bend_direction(origin, tangent, end, theta, fallback):
+    """The unit vector from the base toward the arc's centre of curvature (eq. (1): the chord's
+    part across the base tangent), or ``fallback`` for a straight backbone."""
+    chord = sub(end, origin)
+    across = axpy(chord, -dot(chord, tangent), tangent)
+    size = norm(across)
+    if size > 0.0 and theta > 0.0:
+        return mul(1.0 / size, across)
+    return fallback
+
+
+@leaf_kernel
+def _to_sphere(origin, tangent, end, bend, theta, length, center, radius):
+    """(signed distance from the backbone to the sphere's surface, arc length where it occurs)."""
+    if theta < STRAIGHT_BELOW or length == 0.0:
+        rel = sub(center, origin)
+        s = min(max(dot(rel, tangent), 0.0), length)
+        return norm(axpy(rel, -s, tangent)) - radius, s
+    rho = length / theta
+    w = sub(center, axpy(origin, rho, bend))  # from the arc's centre of curvature
+    a = -dot(w, bend)  # in the arc's plane, angle 0 at the base
+    b = dot(w, tangent)
+    off_plane2 = max(dot(w, w) - a * a - b * b, 0.0)
+    phi = math.atan2(b, a)
+    if 0.0 <= phi <= theta:
+        return math.sqrt(off_plane2 + (math.hypot(a, b) - rho) ** 2) - radius, rho * phi
+    to_base = norm(sub(center, origin))
+    to_end = norm(sub(center, end))
+    if to_end < to_base:
+        return to_end - radius, length
+    return to_base - radius, 0.0
+
+
+@entry_kernel
+def sphere_clearance(table: np.ndarray, base: np.ndarray, cfg: np.ndarray, body: np.ndarray, spheres: np.ndarray, out: np.ndarray) -> None:
+    """The least clearance of the body in configuration ``cfg`` (n, 3) to the spheres
+    (``spheres`` (m, 4): rows [x, y, z, radius]); ``body`` (n,): each segment's radius. Writes
+    ``out`` (4,) = [distance, segment, s, sphere] ([inf, -1, 0, -1] without spheres)."""
+    frames = forward_frames(table, base, cfg)
+    out[0], out[1], out[2], out[3] = np.inf, -1.0, 0.0, -1.0
+    for i in range(table.shape[0]):
+        origin, tangent, end = _column(frames, i, 3), _column(frames, i, 2), _column(frames, i + 1, 3)
+        theta = cfg[i, 0] if table[i, Col.KIND] == Kind.CONTINUUM.value else 0.0
+        bend = _bend_direction(origin, tangent, end, theta, _column(frames, i, 0))
+        for j in range(spheres.shape[0]):
+            d, s = _to_sphere(origin, tangent, end, bend, theta, cfg[i, 2], row(spheres, j), spheres[j, 3])
+            if d - body[i] < out[0]:
+                out[0], out[1], out[2], out[3] = d - body[i], float(i), s, float(j)
+
+
+@entry_kernel
+def many_clearances(table: np.ndarray, base: np.ndarray, cfgs: np.ndarray, body: np.ndarray, spheres: np.ndarray, out: np.ndarray) -> None:
+    """The least clearance (as :func:`sphere_clearance`'s distance) of every configuration of
+    ``cfgs`` (N, n, 3), written to ``out`` (N,)."""
+    one = np.empty(4)
+    for k in range(cfgs.shape[0]):
+        sphere_clearance(table, base, cfgs[k], body, spheres, one)
+        out[k] = one[0]
