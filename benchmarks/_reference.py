@@ -52,3 +52,14 @@ def verified(robot, cfgs, positions, directions, tol=1e-3, angle_tol_deg=0.01):
         if seg.type is SegmentType.CONTINUUM:
             ok &= (cfgs[:, i, 0] >= -1e-12) & (cfgs[:, i, 0] <= np.radians(seg.max_bend_deg) + 1e-9)
     return ok
+
+
+def backbone_points(robot: fabrikc.Robot, cfg: np.ndarray, segment: int, count: int) -> np.ndarray:
+    """``count`` evenly spaced points (count, 3) of a segment's backbone for configuration
+    ``cfg`` (n, 3): the tips of the chain cut at arc length s, bent there by θ·s/L."""
+    s = np.linspace(0.0, cfg[segment, 2], count)
+    cut = np.repeat(cfg[None], count, axis=0)
+    cut[:, segment, 2] = s
+    cut[:, segment, 0] = cfg[segment, 0] * s / cfg[segment, 2]
+    cut[:, segment + 1 :, 2] = 0.0
+    return tip_poses(robot, cut)[0]

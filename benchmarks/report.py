@@ -234,7 +234,8 @@ def _workspace(res: dict[str, Any]) -> list[str]:
 def _obstacles(res: dict[str, Any]) -> list[str]:
     L = ["### Among obstacles: CR-Solver's sphere scenes (`benchmarks/data/crsolver`)\n",
          "Position + direction targets made by CR-Solver's protocol (tips of random collision-free configurations), one "
-         "`fabrikc.solve(robot, p, z, obstacles=scene, tol=1e-5)` each, one core, wall time per call. Success: tip within 1e-5 m, "
+         "`fabrikc.solve(robot, p, z, obstacles=scene, tol=1e-5)` each, one core, wall time per call in a loop of such calls (the checks "
+         "run after the loop). Success: tip within 1e-5 m, "
          "direction within 1e-6 rad, limits kept and the body (radius 0.1 m) clear of every sphere, checked by a clearance "
          "computed in the benchmark from the independent forward kinematics (2001 points per segment and the 1-Lipschitz bound "
          "between them). Restarts: the solver's own plus the seeded restarts among obstacles. Blind: the same solve without "

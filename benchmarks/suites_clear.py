@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import fabrikc
-from _reference import tip_poses
+from _reference import backbone_points, tip_poses
 from common import DATA
 
 CRSOLVER = DATA / "crsolver"
@@ -38,12 +38,7 @@ def verified_clear(robot: fabrikc.Robot, cfg: np.ndarray, scene: fabrikc.Scene) 
     centers = np.array([ob.center for ob in scene.obstacles])
     radii = np.array([ob.radius for ob in scene.obstacles])
     for i, seg in enumerate(robot.segments):
-        s = np.linspace(0.0, cfg[i, 2], _SAMPLES)
-        partial = np.repeat(cfg[None], _SAMPLES, axis=0)
-        partial[:, i, 2] = s
-        partial[:, i, 0] = cfg[i, 0] * s / cfg[i, 2]
-        partial[:, i + 1 :, 2] = 0.0
-        p, _ = tip_poses(robot, partial)
+        p = backbone_points(robot, cfg, i, _SAMPLES)
         gap = np.linalg.norm(p[:, None, :] - centers[None], axis=2) - radii - seg.radius
         if gap.min() - cfg[i, 2] / (_SAMPLES - 1) / 2 < 0.0:
             return False
@@ -60,7 +55,7 @@ def _pose_ok(robot, cfg, position, direction, tol, angle_tol) -> bool:
 
 def bench_obstacles(count: int, report) -> list[SceneRow]:
     """The first ``count`` targets of every robot × scene file, one ``solve(..., obstacles=)``
-    each (position + direction, tol 1e-5 m); success = tip within 1e-5 m, direction within
+    each (position + direction, tol 1e-5 m), timed as a loop of calls; success = tip within 1e-5 m, direction within
     1e-6 rad, limits kept, and the body clear (verified_clear). ``blind_clear``: the share of
     obstacle-blind solves (the same call without the scene) that happen to be clear."""
     rows = []
@@ -70,18 +65,20 @@ def bench_obstacles(count: int, report) -> list[SceneRow]:
             scene = fabrikc.load_scene(CRSOLVER / "scenes" / f"{scene_name}.toml")
             targets = np.loadtxt(CRSOLVER / f"{name}_{scene_name}.csv", delimiter=",", skiprows=1)[:count]
             fabrikc.solve(robot, targets[0, :3], targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
-            ok, collide, times, restarts, blind = 0, 0, [], [], 0
-            for row in targets:
-                position, direction = row[:3], row[3:] / np.linalg.norm(row[3:])
+            directions = targets[:, 3:] / np.linalg.norm(targets[:, 3:], axis=1, keepdims=True)
+            times, results = [], []
+            for position, direction in zip(targets[:, :3], directions):  # timed as a loop of calls, checked after
                 t0 = time.perf_counter()
-                r = fabrikc.solve(robot, position, direction, obstacles=scene, tol=1e-5)
+                results.append(fabrikc.solve(robot, position, direction, obstacles=scene, tol=1e-5))
                 times.append(time.perf_counter() - t0)
+            ok = collide = blind = 0
+            for position, direction, r in zip(targets[:, :3], directions, results):
                 cfg = r.configuration.as_array()
                 ok += bool(r.converged and _pose_ok(robot, cfg, position, direction, 1e-5, 1e-6) and verified_clear(robot, cfg, scene))
                 collide += r.reason == "in collision"
-                restarts.append(r.restarts)
                 b = fabrikc.solve(robot, position, direction, tol=1e-5)
                 blind += bool(b.converged and verified_clear(robot, b.configuration.as_array(), scene))
+            restarts = [r.restarts for r in results]
             t = np.array(times) * 1e6
             row_ = SceneRow(name, scene_name, len(targets), ok / len(targets), collide, float(np.median(t)), float(np.percentile(t, 99)),
                             float(np.mean(restarts)), blind / len(targets))

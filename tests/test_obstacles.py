@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fabrikc
-from benchmarks._reference import tip_poses
+from benchmarks._reference import backbone_points, tip_poses
 from fabrikc import Box, Capsule, HalfSpace, Scene, Segment, Sphere
 from fabrikc.cli import main
 
@@ -27,12 +27,7 @@ def sampled_clearance(robot, cfg, obstacles, k=4001):
     rows = cfg.as_array()
     best = np.inf
     for i, seg in enumerate(robot.segments):
-        s = np.linspace(0.0, rows[i, 2], k)
-        cut = np.repeat(rows[None], k, axis=0)
-        cut[:, i, 2] = s
-        cut[:, i, 0] = rows[i, 0] * s / rows[i, 2]
-        cut[:, i + 1 :, 2] = 0.0
-        points, _ = tip_poses(robot, cut)
+        points = backbone_points(robot, rows, i, k)
         for ob in obstacles:
             best = min(best, float(ob.distance(points).min()) - seg.radius)
     return best
@@ -192,3 +187,21 @@ def test_the_command_line_reports_the_clearance(capsys):
     assert main(args + ["--margin", "5"]) == 1  # five metres of clearance: none
     obj = json.loads(capsys.readouterr().out)
     assert obj["reason"] == "in collision"
+
+
+def test_plot_draws_the_scene(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    pytest.importorskip("plotly")
+    robot, scene, targets = _crsolver("cr4", "octahedron", 1)
+    base = ["plot", str(CRSOLVER / "robots" / "cr4.toml"), "--target", *map(str, targets[0, :3]), "--direction", *map(str, targets[0, 3:]),
+            "--scene", str(CRSOLVER / "scenes" / "octahedron.toml"), "--tol", "1e-5"]
+    png, page = tmp_path / "among.png", tmp_path / "among.html"
+    assert main(base + ["--out", str(png)]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["converged"] and obj["clearance"]["distance"] >= 0 and png.stat().st_size > 10_000
+    assert main(base + ["--out", str(page)]) == 0
+    capsys.readouterr()
+    text = page.read_text()
+    assert text.count("obstacle ") >= len(scene.obstacles) and "least clearance" in text
+    assert main(base + ["--out", str(tmp_path / "among.gif")]) == 2
+    assert "--scene draws .png, .svg or .html" in capsys.readouterr().err

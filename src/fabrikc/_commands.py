@@ -203,6 +203,30 @@ def _writable(path: str) -> None:
         raise InputError(f"no such folder: {folder}", source=path, location="--out")
 
 
+def _plot_among(args: argparse.Namespace, robot: Robot, options: dict[str, Any], ext: str, out: TextIO) -> int:
+    """``fabrikc plot --scene``: the solution among the obstacles, in a picture."""
+    from . import plotting
+
+    if args.target is None:
+        raise UsageError("fabrikc plot: --scene goes with --target (one solution among the obstacles)")
+    if ext not in (".png", ".svg", ".html"):
+        raise UsageError(f"fabrikc plot: --scene draws .png, .svg or .html, got {Path(args.out).name!r}")
+    if "-" in (args.robot, args.initial) and args.scene == "-":
+        raise UsageError("fabrikc plot: only one file can be read from standard input")
+    scene = load_scene(args.scene)
+    _writable(args.out)
+    result = solve(robot, args.target, args.direction, obstacles=scene, margin=args.margin, **options)
+    if ext == ".html":
+        plotting.write_html(robot, [result.configuration], args.out, targets=[(args.target, args.direction)],
+                            title=plotting.result_title(robot, result), scene=scene, margin=args.margin)
+    else:
+        plotting.plot_among(robot, result, args.target, args.direction, scene, args.out, margin=args.margin)
+    obj = {**result.to_dict(), "out": args.out}
+    with _output(out, None) as sink:
+        sink.write(dumps(obj))
+    return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+
+
 def plot(args: argparse.Namespace, out: TextIO) -> int:
     from . import plotting
     from ._trace import trace
@@ -212,6 +236,8 @@ def plot(args: argparse.Namespace, out: TextIO) -> int:
     options = {"initial": initial, "tol": args.tol, "max_iter": args.max_iter, "method": args.method}
     if args.path is not None:
         return _plot_path(args, robot, initial, ext, out)
+    if args.scene is not None:
+        return _plot_among(args, robot, options, ext, out)
     if args.targets is not None:
         if args.direction is not None:
             raise UsageError("fabrikc plot: --direction goes with --target; a CSV carries its own directions")

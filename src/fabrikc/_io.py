@@ -21,7 +21,7 @@ from ._keys import check_keys
 from ._model import Configuration, Robot, Segment, SegmentType
 from ._tendon import Tendons
 
-__all__ = ["load_robot", "robot_from_dict", "load_configuration", "configuration_from_json", "load_actuation", "read_text", "STDIN"]
+__all__ = ["load_robot", "robot_from_dict", "load_configuration", "configuration_from_json", "load_actuation", "read_text", "read_toml", "STDIN"]
 
 #: The path that means standard input.
 STDIN = "-"
@@ -44,15 +44,18 @@ def read_text(path: str | os.PathLike[str], what: str, error: type[RobotError] |
         raise error(f"{what} is not UTF-8 text", source=source) from None
 
 
+def read_toml(path: str | os.PathLike[str], what: str, error: type[RobotError] | type[InputError]) -> dict[str, Any]:
+    """The parsed contents of a TOML file (standard input for ``-``), or the error naming it."""
+    text = read_text(path, what, error)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"malformed TOML: {exc}", source=str(path)) from None
+
+
 def load_robot(path: str | os.PathLike[str]) -> Robot:
     """Read a robot file (TOML, the shape of ``examples/case1.toml``); ``-`` reads standard input."""
-    source = str(path)
-    text = read_text(path, "robot file", RobotError)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotError(f"malformed TOML: {exc}", source=source) from None
-    return robot_from_dict(data, source=source)
+    return robot_from_dict(read_toml(path, "robot file", RobotError), source=str(path))
 
 
 def robot_from_dict(data: dict[str, Any], *, source: str | None = None) -> Robot:

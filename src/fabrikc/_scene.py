@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Union
@@ -17,7 +16,7 @@ from typing import Any, Literal, Union
 import numpy as np
 
 from ._errors import InputError
-from ._io import read_text
+from ._io import read_toml
 from ._keys import check_keys
 from ._model import MM_PER_UNIT, UNITS
 
@@ -231,13 +230,7 @@ def _obstacle(item: Any, where: str, source: str | None) -> Obstacle:
 
 def load_scene(path: str | os.PathLike[str]) -> Scene:
     """Read a scene file (TOML: ``units`` and ``[[obstacles]]`` tables); ``-`` reads standard input."""
-    source = str(path)
-    text = read_text(path, "scene file", InputError)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"malformed TOML: {exc}", source=source) from None
-    return scene_from_dict(data, source=source)
+    return scene_from_dict(read_toml(path, "scene file", InputError), source=str(path))
 
 
 def as_scene(obstacles: Scene | Sequence[Obstacle], units: str) -> Scene:

@@ -87,6 +87,11 @@ def _add_target_options(p: argparse.ArgumentParser, targets_help: str, methods: 
     p.add_argument("--method", choices=methods, default="fabrikc", help="solver (default fabrikc)")
 
 
+def _add_scene_options(p: argparse.ArgumentParser, scene_help: str) -> None:
+    p.add_argument("--scene", metavar="SCENE.toml", help=scene_help + " (- reads standard input)")
+    p.add_argument("--margin", type=_finite_float, default=0.0, help="with --scene: the clearance required, robot units (default 0)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fabrikc``."""
     from ._output import FORMATS
@@ -102,8 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--out", metavar="FILE", help="write the output to FILE instead of standard output")
     p_solve.add_argument("--degrees", action="store_true", help="angles (theta, delta, direction error) in degrees")
     p_solve.add_argument("--scheduler", metavar="ADDRESS", help="with --targets: solve on this Dask scheduler's workers (the dask extra)")
-    p_solve.add_argument("--scene", metavar="SCENE.toml", help="obstacles: a solution must keep the body clear of them (JSON adds clearance)")
-    p_solve.add_argument("--margin", type=_finite_float, default=0.0, help="with --scene: the clearance required, robot units (default 0)")
+    _add_scene_options(p_solve, "obstacles: a solution must keep the body clear of them (JSON adds clearance)")
 
     p_track = sub.add_parser("track", help="follow a path: every waypoint from the previous solution; prints JSON Lines (or CSV)")
     _add_target_options(p_track, "", METHODS, "waypoints, CSV with header x,y,z,dx,dy,dz or x,y,z (- reads standard input)")
@@ -117,6 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_target_options(p_plot, "many targets, solutions overlaid (.png, .svg or .html)", ("fabrikc", "paper"),
                         "a path followed waypoint by waypoint, played (.gif or .html)")
     p_plot.add_argument("--out", required=True, metavar="FILE", help="output: .png, .svg, .gif or .html")
+    _add_scene_options(p_plot, "with --target: solve among these obstacles and draw them (.png, .svg or .html)")
 
     p_fk = sub.add_parser("fk", help="forward kinematics of a configuration, with its limits checked; prints JSON")
     p_fk.add_argument("robot", help="robot file (TOML; - reads standard input)")
@@ -139,8 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_view.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1; 0.0.0.0 for every interface)")
     p_view.add_argument("--port", type=_count, default=8080, help="port (default 8080; 0: a free one)")
     p_view.add_argument("--path", metavar="FILE.csv", help="also play this path back (the targets CSV format)")
-    p_view.add_argument("--scene", metavar="SCENE.toml", help="obstacles: drawn, coloured by clearance, and kept clear by the solves")
-    p_view.add_argument("--margin", type=_finite_float, default=0.0, help="with --scene: the clearance required, robot units (default 0)")
+    _add_scene_options(p_view, "obstacles: drawn, coloured by clearance, and kept clear by the solves")
 
     p_bench = sub.add_parser("bench", help="run the benchmarks (benchmarks/ in a source checkout); writes results.json and BENCHMARKS.md")
     p_bench.add_argument("--quick", action="store_true", help="small sets: a smoke run of a few minutes")

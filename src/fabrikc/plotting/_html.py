@@ -12,6 +12,8 @@ import numpy.typing as npt
 
 from .._errors import InputError
 from .._model import Robot, SegmentType
+from .._scene import HalfSpace, Scene
+from .._solver import as_configuration
 from ._draw import SEGMENT_STYLE, backbone, install_hint
 
 __all__ = ["write_html", "write_path_html", "HTML_SIZE"]
@@ -27,12 +29,16 @@ def write_html(
     *,
     targets: Sequence[tuple[npt.ArrayLike, npt.ArrayLike | None]] = (),
     title: str | None = None,
+    scene: Scene | None = None,
+    margin: float = 0.0,
 ) -> None:
     """Write a self-contained interactive 3D view (.html, plotly.js embedded) of configurations.
 
     The view is :data:`HTML_SIZE`; its camera frames every backbone and target, with the
     axes labelled in the robot's units. ``title``: as a picture of the solution says it
-    (converged or not, the error), or the robot's name.
+    (converged or not, the error), or the robot's name. ``scene``: its obstacles too, red where
+    the first configuration's body comes closer than ``margin``, and that body's point of least
+    clearance.
     """
     if Path(path).suffix.lower() != ".html":
         raise InputError(f"output must end in .html, got {Path(path).name!r}", location="--out")
@@ -63,9 +69,34 @@ def write_html(
             points.append(q[None])
             fig.add_trace(go.Scatter3d(x=[p[0], q[0]], y=[p[1], q[1]], z=[p[2], q[2]], mode="lines", legendgroup="target",
                                        line={"color": "crimson", "width": 3}, showlegend=False))
+    if scene is not None and configurations:
+        points += _add_scene(fig, robot, configurations[0], scene.in_units(robot.units), margin)
     fig.update_layout(scene=_scene(np.vstack(points) if points else np.zeros((1, 3)), robot.units), title=title or robot.name or "robot",
                       width=HTML_SIZE[0], height=HTML_SIZE[1], margin={"l": 10, "r": 10, "t": 50, "b": 10})
     fig.write_html(str(path), include_plotlyjs=True, full_html=True)
+
+
+def _add_scene(fig: Any, robot: Robot, configuration: Any, scene: Scene, margin: float) -> list[np.ndarray]:
+    """The obstacles as surfaces and the least-clearance point; returns the points to frame."""
+    import plotly.graph_objects as go
+
+    from .._clearance import clearance, point_at
+    from ._obstacles import obstacle_colours, surfaces
+
+    cfg = as_configuration(robot, configuration)
+    framed = []
+    for j, (ob, colour) in enumerate(zip(scene.obstacles, obstacle_colours(robot, cfg, scene, margin))):
+        for x, y, z in surfaces(ob, 2.0 * robot.reach):
+            fig.add_trace(go.Surface(x=x, y=y, z=z, opacity=0.35, showscale=False, colorscale=[[0, colour], [1, colour]],
+                                     name=f"obstacle {j} ({ob.type})", showlegend=False, hoverinfo="name"))
+            if not isinstance(ob, HalfSpace):  # a plane has no extent to frame
+                framed.append(np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1))
+    least = clearance(robot, cfg, scene)
+    if least.segment is not None and least.s is not None:
+        q = point_at(cfg, least.segment, least.s)
+        fig.add_trace(go.Scatter3d(x=[q[0]], y=[q[1]], z=[q[2]], mode="markers", marker={"color": "black", "size": 5, "symbol": "x"},
+                                   name=f"least clearance {least.distance:.3g} {robot.units}"))
+    return framed
 
 
 def _scene(points: np.ndarray, units: str) -> dict[str, Any]:
