@@ -181,6 +181,15 @@ def test_a_scene_is_drawn_and_kept_clear():
         marker = live.frame.to_world(live.obstacles.marker.position)
         dist = min(ob.distance(marker[None])[0] for ob in scene.obstacles) - 0.1
         assert dist == pytest.approx(live.least.distance, abs=1e-6)  # the mark is at the point of least clearance
+        # drag the sphere nearest the body onto the tip: the view solves again, clear of it where it now is
+        j = live.least.obstacle
+        tip = fabrikc.forward(robot, live.configuration).tip_position
+        live.obstacles.controls[j].position = tuple(live.frame.to_scene(tip + [0.0, 0.0, 0.6]))
+        live.move_obstacles()
+        moved = live.scene.obstacles[j]
+        assert np.allclose(moved.center, tip + [0.0, 0.0, 0.6]) and live.scene.obstacles[j - 1] is scene.obstacles[j - 1]
+        assert live.least == fabrikc.clearance(robot, live.configuration, live.scene)
+        assert (live.result.clearance.distance >= 0.0) == live.result.converged
     finally:
         live.stop()
 

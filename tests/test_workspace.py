@@ -110,3 +110,33 @@ def test_the_workspace_command(tmp_path, capsys):
     assert main(["workspace", CASE1, "--voxel", "30", "--directions", "4", "--out", str(out), "--plot", str(html)]) == 0
     capsys.readouterr()
     assert "reachable voxels" in html.read_text()
+
+
+def test_a_map_among_obstacles_counts_only_clear_solutions(coarse, case1):
+    from .test_obstacles import sampled_clearance
+
+    ball = fabrikc.Sphere([40.0, 0.0, 80.0], 25.0)
+    among = fabrikc.workspace(case1, voxel=12.0, directions=12, scene=[ball])
+    centers = among.centers()
+    inside = ball.distance(centers) < 0.0
+    assert inside.any() and not among.reachable[inside].any()  # the tip cannot be inside the ball
+    assert not (among.reachable & ~coarse.reachable).any() and (among.dexterity <= coarse.dexterity + 1e-12).all()
+    assert among.reachable.sum() < coarse.reachable.sum()
+    lost = np.argwhere(coarse.reachable & ~among.reachable & ~inside)
+    assert len(lost) > 0  # some centres outside the ball are reached only through it
+    kept = np.argwhere(among.reachable)
+    for i, j, k in kept[np.random.default_rng(0).choice(len(kept), 20, replace=False)]:
+        r = fabrikc.solve(case1, centers[i, j, k], max_iter=among.max_iter, obstacles=[ball])
+        assert r.converged and sampled_clearance(case1, r.configuration, [ball]) >= 0.0
+
+
+def test_the_workspace_command_among_obstacles(tmp_path, capsys):
+    scene = tmp_path / "s.toml"
+    scene.write_text('units = "cm"\n[[obstacles]]\ntype = "sphere"\ncenter = [4, 0, 8]\nradius = 2.5\n')
+    plain, among = tmp_path / "plain.npz", tmp_path / "among.npz"
+    assert main(["workspace", CASE1, "--voxel", "20", "--directions", "4", "--out", str(plain)]) == 0
+    assert main(["workspace", CASE1, "--voxel", "20", "--directions", "4", "--out", str(among), "--scene", str(scene)]) == 0
+    capsys.readouterr()
+    assert fabrikc.WorkspaceMap.load(among).reachable.sum() < fabrikc.WorkspaceMap.load(plain).reachable.sum()
+    assert main(["workspace", CASE1, "--voxel", "20", "--out", str(among), "--margin", "1"]) == 2
+    assert capsys.readouterr().err == "fabrikc workspace: --margin goes with --scene\n"

@@ -308,6 +308,11 @@ def workspace_cmd(args: argparse.Namespace, out: TextIO) -> int:
             raise UsageError(f"fabrikc workspace: --plot must end in .png, .svg or .html, got {Path(args.plot).name!r}")
         _writable(args.plot)
     robot = load_robot(args.robot)
+    if args.robot == "-" and args.scene == "-":
+        raise UsageError("fabrikc workspace: only one file can be read from standard input")
+    scene = None if args.scene is None else load_scene(args.scene)
+    if scene is None and args.margin != 0.0:
+        raise UsageError("fabrikc workspace: --margin goes with --scene")
     bar = Progress(1) if sys.stderr.isatty() else None
 
     def progress(done: int, total: int) -> None:
@@ -317,7 +322,8 @@ def workspace_cmd(args: argparse.Namespace, out: TextIO) -> int:
 
     with contextlib.ExitStack() as stack:
         client = stack.enter_context(connect(args.scheduler)) if args.scheduler is not None else None
-        wmap = workspace(robot, voxel=args.voxel, directions=args.directions, max_iter=args.max_iter, client=client, progress=progress)
+        wmap = workspace(robot, voxel=args.voxel, directions=args.directions, max_iter=args.max_iter, client=client, progress=progress,
+                         scene=scene, margin=args.margin)
     if bar is not None:
         bar.close()
     wmap.save(args.out)

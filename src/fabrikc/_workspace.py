@@ -7,6 +7,11 @@ other centre is queried by position alone (``reachable``), and a reachable one i
 ``directions`` tip directions spread evenly over the sphere (``dexterity``: the fraction
 solved). Every query is a ``solve_batch`` row, verified by forward kinematics, with the
 iteration bound ``max_iter``: "solvable" means solved within it.
+
+Among obstacles (``scene``), solvable also means with the body clear of them by ``margin``: a
+centre inside an obstacle (the tip is part of the body) is answered at once; a batch solution
+that clears the scene is kept; the others are solved again one by one, ``solve(...,
+obstacles=scene)``, here (not on a cluster).
 """
 
 from __future__ import annotations
@@ -21,9 +26,11 @@ from typing import Any
 import numpy as np
 
 from ._batch import solve_batch
+from ._clearance import clearance
 from ._errors import InputError
 from ._io import robot_from_dict
-from ._model import Robot, SegmentType
+from ._model import Configuration, Robot, SegmentType
+from ._scene import Scene, as_scene
 
 __all__ = ["WorkspaceMap", "workspace", "sphere_directions", "WORKSPACE_MAX_ITER"]
 
@@ -127,16 +134,20 @@ def workspace(
     max_iter: int = WORKSPACE_MAX_ITER,
     client: Any = None,
     progress: Callable[[int, int], None] | None = None,
+    scene: Scene | None = None,
+    margin: float = 0.0,
 ) -> WorkspaceMap:
     """The workspace map of ``robot`` at voxel edge ``voxel`` (robot units), with ``directions``
     tested tip directions per reachable voxel (see the module docstring).
 
     ``client``: a ``distributed.Client`` to solve the queries on (as ``solve_batch``);
-    ``progress(done, total)`` is called after every batch of queries.
+    ``progress(done, total)`` is called after every batch of queries. ``scene``: obstacles the
+    body must clear by ``margin`` (robot units) for a query to count (module docstring).
     """
     if not isinstance(voxel, (int, float)) or isinstance(voxel, bool) or not (math.isfinite(voxel) and voxel > 0):
         raise InputError(f"voxel must be a positive number, got {voxel!r}", location="voxel")
     dirs = sphere_directions(directions)
+    among = None if scene is None else as_scene(scene, robot.units)
     reach = robot.reach
     n = max(1, math.ceil(2.0 * reach / voxel))
     if n > 1024:
@@ -145,6 +156,9 @@ def workspace(
     origin = base - 0.5 * voxel * (n - 1)
     centers = _centers(origin, voxel, (n, n, n)).reshape(-1, 3)
     near = np.flatnonzero(np.linalg.norm(centers - base, axis=1) <= reach)  # the rest is beyond reach
+    if among is not None and among.obstacles:  # a centre the tip's body cannot be at
+        inside = np.min([ob.distance(centers[near]) for ob in among.obstacles], axis=0) - robot.segments[-1].radius < margin
+        near = near[~inside]
     total = near.size * (1 + dirs.shape[0])
     done = [0]
 
@@ -152,7 +166,8 @@ def workspace(
         ok = np.zeros(P.shape[0], dtype=bool)
         for i in range(0, P.shape[0], _BATCH):
             z = None if Z is None else Z[i : i + _BATCH]
-            ok[i : i + _BATCH] = solve_batch(robot, P[i : i + _BATCH], z, max_iter=max_iter, client=client).converged
+            batch = solve_batch(robot, P[i : i + _BATCH], z, max_iter=max_iter, client=client)
+            ok[i : i + _BATCH] = batch.converged if among is None else _clear_rows(robot, batch, P[i : i + _BATCH], z, among, margin, max_iter)
             done[0] += min(_BATCH, P.shape[0] - i)
             if progress is not None:
                 progress(done[0], total)
@@ -169,3 +184,17 @@ def workspace(
     if progress is not None:
         progress(total, total)
     return WorkspaceMap(robot, float(voxel), origin, reachable.reshape(n, n, n), dexterity.reshape(n, n, n), dirs, int(max_iter))
+
+
+def _clear_rows(robot: Robot, batch: Any, P: np.ndarray, Z: np.ndarray | None, scene: Scene, margin: float, max_iter: int) -> np.ndarray:
+    """Per query (P (k, 3), Z (k, 3) or None) of a batch: solved with the body clear of the
+    scene; a query whose batch solution collides is solved again among the obstacles."""
+    from ._solver import solve
+
+    ok = batch.converged.copy()
+    for k in np.flatnonzero(ok):
+        cfg = Configuration._trusted(robot, np.ascontiguousarray(batch.configurations[k]))
+        if clearance(robot, cfg, scene).distance < margin:
+            z = None if Z is None else Z[k]
+            ok[k] = solve(robot, P[k], z, max_iter=max_iter, obstacles=scene, margin=margin).converged
+    return np.asarray(ok, dtype=bool)

@@ -138,6 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_ws.add_argument("--out", required=True, metavar="MAP.npz", help="the map (.npz: numpy arrays, the robot and units inside)")
     p_ws.add_argument("--plot", metavar="MAP.png|MAP.html", help="also draw it: dexterity in slices (.png/.svg) or in 3-D (.html)")
     p_ws.add_argument("--scheduler", metavar="ADDRESS", help="solve the queries on this Dask scheduler's workers (the dask extra)")
+    _add_scene_options(p_ws, "obstacles: a query counts only with the body clear of them")
 
     p_view = sub.add_parser("view", help="the robot live in the browser: drag the target, it solves at once (the view extra)")
     p_view.add_argument("robot", help="robot file (TOML; - reads standard input)")

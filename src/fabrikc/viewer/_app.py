@@ -77,6 +77,8 @@ class Viewer:
         solve(robot, tip[:3, 3], tip[:3, 2], max_iter=5)  # the compiled solver loaded before the first drag
         self._gui()
         self.gizmo.on_update(self._on_gizmo)
+        for control in [] if self.obstacles is None else self.obstacles.controls:
+            control.on_update(self._on_obstacle)
         self.path = self._path_controls(path) if path is not None else None
         self._show_status(None, None)
 
@@ -147,6 +149,21 @@ class Viewer:
     def _on_option(self, _event: Any) -> None:
         if str(self.mode.value).startswith("IK"):
             self.solve_at_gizmo()
+
+    def _on_obstacle(self, _event: Any) -> None:
+        self.move_obstacles()
+
+    def move_obstacles(self) -> None:
+        """Take the obstacles where their gizmos are, and solve again (IK) or recolour (FK)."""
+        if self.obstacles is None:
+            return
+        self.scene = self.obstacles.dragged()
+        if str(self.mode.value).startswith("IK"):
+            self.solve_at_gizmo()
+        else:
+            with self._lock:
+                self._update_obstacles(self.configuration)
+            self._show_status(None, None)
 
     async def _on_gizmo(self, _event: Any) -> None:
         if str(self.mode.value).startswith("IK"):
