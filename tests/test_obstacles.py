@@ -205,3 +205,27 @@ def test_plot_draws_the_scene(tmp_path, capsys):
     assert text.count("obstacle ") >= len(scene.obstacles) and "least clearance" in text
     assert main(base + ["--out", str(tmp_path / "among.gif")]) == 2
     assert "--scene draws .png, .svg or .html" in capsys.readouterr().err
+
+
+def test_a_batch_among_obstacles_is_every_row_solved_clear():
+    robot, scene, targets = _crsolver("cr4", "octahedron", 30)
+    P, Z = targets[:, :3], targets[:, 3:]
+    P = np.vstack([P, [[0.0, 0.0, 0.8]]])  # and a target inside a sphere: met only in collision
+    Z = np.vstack([Z, [[0.0, 0.0, 1.0]]])
+    batch = fabrikc.solve_batch(robot, P, Z, obstacles=scene, tol=1e-5)
+    blind = fabrikc.solve_batch(robot, P, Z, tol=1e-5)
+    assert batch.converged[:-1].all() and not batch.converged[-1]
+    assert batch.reason(len(P) - 1) == "in collision" and batch.reason_counts() == {"in collision": 1}
+    blind_clear = [fabrikc.clearance(robot, blind.configuration(k), scene).distance for k in range(len(P) - 1)]
+    assert sum(d < 0 for d in blind_clear) > 10 and batch.in_collision.sum() == 1  # most rows were solved again
+    for k in range(len(P) - 1):
+        cfg = batch.configuration(k)
+        assert sampled_clearance(robot, cfg, scene.obstacles) >= batch.clearance[k, 0] - 1e-12 >= -1e-12
+        assert batch.clearance[k, 0] == pytest.approx(fabrikc.clearance(robot, cfg, scene).distance, abs=1e-12)
+        one = fabrikc.solve(robot, P[k], Z[k], obstacles=scene, tol=1e-5)
+        assert one.converged
+        if blind_clear[k] >= 0:  # kept from the batch
+            assert np.array_equal(batch.configurations[k], blind.configurations[k])
+    obj = batch.to_dict(0)
+    assert set(obj["clearance"]) == {"distance", "segment", "s", "obstacle"}
+    assert fabrikc.solve_batch(robot, P[:3], Z[:3], obstacles=fabrikc.Scene((), "m")).clearance[0, 0] == np.inf

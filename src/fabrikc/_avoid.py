@@ -19,13 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from ._clearance import Clearance, clearance
+from ._clearance import Clearance, clearance, clearance_rows
+from ._core.layout import Info
 from ._compiled import arrays_of
 from ._core.clearance import many_clearances
 from ._core.entry import forward_tips
 from ._errors import InputError
 from ._model import Configuration, Robot
-from ._results import SolveResult
+from ._results import IN_COLLISION, SolveResult
 from ._sampling import random_configurations
 from ._scene import Obstacle, Scene, as_scene
 
@@ -47,8 +48,6 @@ class ClearedResult(SolveResult):
 
     def __init__(self, base: SolveResult, clear: Clearance, margin: float, iterations: int, restarts: int) -> None:
         out = base._out.copy()
-        from ._core.layout import Info
-
         out[Info.ITER], out[Info.RESTARTS] = iterations, restarts
         super().__init__(base._robot, out, base._tol, base._method, base._has_history, base._has_dir)
         self._clearance = clear
@@ -70,7 +69,7 @@ class ClearedResult(SolveResult):
     @property
     def reason(self) -> str | None:
         if SolveResult.converged.fget(self) and not self.converged:  # type: ignore[attr-defined]
-            return "in collision"
+            return IN_COLLISION
         return SolveResult.reason.fget(self)  # type: ignore[attr-defined, no-any-return]
 
     def to_dict(self) -> dict[str, Any]:
@@ -135,11 +134,12 @@ def _bank_clearances(robot: Robot, scene: Scene) -> np.ndarray:
         return known
     cfgs, _ = _seed_bank(robot)
     arrays = arrays_of(robot)
-    out = np.empty(len(cfgs))
+    out = np.empty((len(cfgs), 4))
     many_clearances(arrays.table, arrays.base, cfgs, arrays.body, scene.spheres()[1], out)
-    out.setflags(write=False)
-    robot._derived["bank_clearances"] = (scene, out)
-    return out
+    distances = out[:, 0].copy()
+    distances.setflags(write=False)
+    robot._derived["bank_clearances"] = (scene, distances)
+    return distances
 
 
 def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: Any, margin: float, count: int) -> Iterator[np.ndarray]:
@@ -162,3 +162,27 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: A
         if clearance(robot, Configuration._trusted(robot, cfgs[k]), scene).distance >= margin:
             given += 1
             yield cfgs[k]
+
+
+def clear_batch(robot: Robot, targets: np.ndarray, has_dir: bool, cfg: np.ndarray, info: np.ndarray, tol: float,
+                among: tuple[Scene | Sequence[Obstacle], float, int], options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """``solve_batch`` with ``obstacles=``: the batch's configurations (N, n, 3) and infos (N,
+    N_INFO) are kept where they clear the scene by the margin; the other rows that met their
+    target are solved again, one by one, as ``solve(..., obstacles=)`` would (rows replaced in
+    place). Returns (clearance rows (N, 4): distance, segment, s, obstacle; in collision (N,))."""
+    from ._core.layout import N_INFO
+    from ._options import is_converged
+
+    obstacles, margin, seeds = among
+    scene = as_scene(obstacles, robot.units)
+    met = is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol)
+    clear = clearance_rows(robot, cfg, scene)
+    for k in np.flatnonzero(met & (clear[:, 0] < margin)):
+        z = targets[k, 3:] if has_dir else None
+        r = solve_among(robot, targets[k, :3], z, scene, margin, seeds, dict(options))
+        info[k] = r._out[:N_INFO]
+        cfg[k] = r.configuration.as_array()
+        c = r.clearance
+        clear[k] = (c.distance, c.segment, c.s, c.obstacle)
+    met = is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol)
+    return clear, met & (clear[:, 0] < margin)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -15,7 +16,9 @@ from ._errors import InputError
 from ._model import Robot
 from ._options import DEFAULT_MAX_ITER, Method, check_options, is_converged
 from ._results import BatchResult
+from ._scene import Obstacle, Scene
 from ._solver import initial_array
+from ._avoid import DEFAULT_SEEDS
 
 __all__ = ["BatchResult", "solve_batch", "target_rows", "batch_arrays", "batch_result"]
 
@@ -60,6 +63,9 @@ def solve_batch(
     max_iter: int = DEFAULT_MAX_ITER,
     method: Method = "fabrikc",
     client: Any = None,
+    obstacles: Scene | Sequence[Obstacle] | None = None,
+    margin: float = 0.0,
+    seeds: int = DEFAULT_SEEDS,
 ) -> BatchResult:
     """Solve N targets in one call, in parallel over all cores (numba threads), or over the
     workers of a Dask cluster.
@@ -75,6 +81,10 @@ def solve_batch(
         client: A ``distributed.Client``: the targets are solved in chunks on its workers
             (the ``dask`` extra; process workers with one thread each, see ``_cluster``),
             with results bit-identical to the local run.
+        obstacles, margin, seeds: As for :func:`~fabrikc.solve`: a row counts only with the
+            body clear of the obstacles; the rows whose batch solution collides are solved
+            again one by one, here, as ``solve(..., obstacles=)`` solves them
+            (``BatchResult.clearance``, ``in_collision``).
 
     Rows are independent: a row's result does not depend on the others, and is
     :func:`~fabrikc.solve`'s on that row up to floating-point rounding (the parallel
@@ -93,13 +103,24 @@ def solve_batch(
         if not is_client(client):
             raise InputError(f"client must be a distributed.Client, got {type(client).__name__}", location="client")
         cfg, info = solve_rows_on(client, arrays.blob, targets, init, params)
+    else:
+        cfg = np.empty((n_targets, robot.n_segments, 3))
+        info = np.empty((n_targets, N_INFO))
+        if n_targets:
+            with compile_notice("batch solver"):
+                solve_many(arrays.blob, targets, init, params, cfg, info, False)
+    if obstacles is None:
         return batch_result(robot, cfg, info, tol, method, has_dir)
-    cfg = np.empty((n_targets, robot.n_segments, 3))
-    info = np.empty((n_targets, N_INFO))
-    if n_targets:
-        with compile_notice("batch solver"):
-            solve_many(arrays.blob, targets, init, params, cfg, info, False)
-    return batch_result(robot, cfg, info, tol, method, has_dir)
+    from ._avoid import clear_batch
+
+    options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method}
+    clear, in_collision = clear_batch(robot, targets, has_dir, cfg, info, tol, (obstacles, margin, seeds), options)
+    arrays_ = batch_arrays(cfg, info, tol)
+    converged = arrays_["converged"] & (clear[:, 0] >= margin)
+    for arr in (converged, clear, in_collision):
+        arr.setflags(write=False)
+    arrays_["converged"] = converged
+    return BatchResult(robot=robot, method=method, has_direction=has_dir, clearance=clear, in_collision=in_collision, **arrays_)
 
 
 def batch_arrays(cfg: np.ndarray, info: np.ndarray, tol: float) -> dict[str, np.ndarray]:

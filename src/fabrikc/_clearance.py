@@ -25,11 +25,11 @@ from typing import Any
 import numpy as np
 
 from ._compiled import arrays_of
-from ._core.clearance import sphere_clearance
+from ._core.clearance import many_clearances, sphere_clearance
 from ._model import Configuration, Robot, SegmentType
 from ._scene import Obstacle, Scene, Sphere, as_scene
 
-__all__ = ["Clearance", "clearance", "backbone_points", "point_at", "TOL"]
+__all__ = ["Clearance", "clearance", "clearance_rows", "backbone_points", "point_at", "TOL"]
 
 #: Certified accuracy of a clearance, relative to the robot's longest reach (sum of the
 #: segments' maximum lengths).
@@ -165,3 +165,19 @@ def clearance(robot: Robot, configuration: Configuration, scene: Scene | Sequenc
             if dj - seg.radius < best.distance:
                 best = Clearance(dj - seg.radius, i, sj, j)
     return best
+
+
+def clearance_rows(robot: Robot, cfgs: np.ndarray, scene: Scene) -> np.ndarray:
+    """:func:`clearance` of many configurations (N, n, 3) as rows (N, 4) [distance, segment, s,
+    obstacle] (segment and obstacle -1, distance inf, for a scene without obstacles)."""
+    out = np.empty((cfgs.shape[0], 4))
+    spheres, packed = scene.spheres()
+    if len(spheres) == len(scene.obstacles) and len(spheres):
+        arrays = arrays_of(robot)
+        many_clearances(arrays.table, arrays.base, np.ascontiguousarray(cfgs), arrays.body, packed, out)
+        out[:, 3] = spheres[out[:, 3].astype(np.int64)]
+        return out
+    for k in range(cfgs.shape[0]):
+        c = clearance(robot, Configuration._trusted(robot, np.ascontiguousarray(cfgs[k])), scene)
+        out[k] = (c.distance, -1 if c.segment is None else c.segment, 0.0 if c.s is None else c.s, -1 if c.obstacle is None else c.obstacle)
+    return out

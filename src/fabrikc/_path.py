@@ -33,7 +33,7 @@ __all__ = ["PathResult", "solve_path", "step_sizes", "DEFAULT_MAX_STEP"]
 DEFAULT_MAX_STEP = 0.1
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)  # its fields after BatchResult's defaulted ones
 class PathResult(BatchResult):
     """The solutions of a path's waypoints (as :class:`BatchResult`, one row per waypoint) and:
 

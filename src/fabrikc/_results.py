@@ -78,6 +78,10 @@ def solution_object(
     return obj
 
 
+#: The reason of a target met with the body not clear of the obstacles (``obstacles=``).
+IN_COLLISION = "in collision"
+
+
 def reason_of(converged: bool, unreachable: float) -> str | None:
     """Why a solve did not converge: provably "beyond reach" or "outside the bending limits",
     else "not converged"; None for one that did."""
@@ -216,6 +220,9 @@ class BatchResult:
         restarts: (N,) int.
         configurations: (N, n, 3) float, rows ``[theta, delta, length]`` per segment.
         tip_positions, tip_directions: (N, 3) float.
+        clearance: (N, 4) float rows [distance, segment, s, obstacle] of the body's least
+            clearance (``solve_batch(..., obstacles=)``), else None.
+        in_collision: (N,) bool: the target met, the body not clear (``obstacles=``), else None.
 
     The arrays are read-only (copy one to change it).
     """
@@ -233,12 +240,16 @@ class BatchResult:
     method: str
     unreachable: np.ndarray  # (N,) layout.Unreachable codes
     has_direction: bool
+    clearance: np.ndarray | None = None
+    in_collision: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.converged.shape[0])
 
     def reason(self, i: int) -> str | None:
         """As :attr:`SolveResult.reason`, for target ``i``."""
+        if self.in_collision is not None and self.in_collision[i]:
+            return IN_COLLISION
         return reason_of(bool(self.converged[i]), self.unreachable[i])
 
     @property
@@ -249,8 +260,12 @@ class BatchResult:
     def reason_counts(self) -> dict[str, int]:
         """How many targets did not converge, by :meth:`reason` (the reasons that occur)."""
         codes = self.unreachable.astype(np.int64)
-        counts = np.bincount(codes[~self.converged], minlength=len(UNREACHABLE_REASONS))
-        return {UNREACHABLE_REASONS[Unreachable(code)]: int(k) for code, k in enumerate(counts) if k}
+        failed = ~self.converged if self.in_collision is None else ~self.converged & ~self.in_collision
+        counts = np.bincount(codes[failed], minlength=len(UNREACHABLE_REASONS))
+        out = {UNREACHABLE_REASONS[Unreachable(code)]: int(k) for code, k in enumerate(counts) if k}
+        if self.in_collision is not None and self.in_collision.any():
+            out[IN_COLLISION] = int(self.in_collision.sum())
+        return out
 
     def configuration(self, i: int) -> Configuration:
         """The configuration of target ``i``."""
@@ -261,11 +276,16 @@ class BatchResult:
 
     def to_dict(self, i: int) -> dict[str, Any]:
         """Target ``i`` as the CLI's JSON solution object."""
-        return solution_object(
+        obj = solution_object(
             self.converged[i], self.iterations[i], self.position_error[i], self.direction_error[i] if self.has_direction else None,
             self.within_limits[i], self.restarts[i], self.method, self.configuration(i), self.tip_positions[i], self.tip_directions[i],
             self.reason(i),
         )
+        if self.clearance is not None:
+            d, seg, s, ob = self.clearance[i]
+            obj["clearance"] = ({"distance": float(d), "segment": int(seg), "s": float(s), "obstacle": int(ob)} if np.isfinite(d) else
+                                {"distance": None, "segment": None, "s": None, "obstacle": None})
+        return obj
 
 
 class UnreachableTarget(FabrikcError):

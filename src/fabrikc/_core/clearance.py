@@ -84,9 +84,7 @@ def sphere_clearance(table: np.ndarray, base: np.ndarray, cfg: np.ndarray, body:
 
 @entry_kernel
 def many_clearances(table: np.ndarray, base: np.ndarray, cfgs: np.ndarray, body: np.ndarray, spheres: np.ndarray, out: np.ndarray) -> None:
-    """The least clearance (as :func:`sphere_clearance`'s distance) of every configuration of
-    ``cfgs`` (N, n, 3), written to ``out`` (N,)."""
-    one = np.empty(4)
+    """:func:`sphere_clearance` of every configuration of ``cfgs`` (N, n, 3), written to the
+    rows of ``out`` (N, 4)."""
     for k in range(cfgs.shape[0]):
-        sphere_clearance(table, base, cfgs[k], body, spheres, one)
-        out[k] = one[0]
+        sphere_clearance(table, base, cfgs[k], body, spheres, out[k])
