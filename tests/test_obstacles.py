@@ -229,3 +229,18 @@ def test_a_batch_among_obstacles_is_every_row_solved_clear():
     obj = batch.to_dict(0)
     assert set(obj["clearance"]) == {"distance", "segment", "s", "obstacle"}
     assert fabrikc.solve_batch(robot, P[:3], Z[:3], obstacles=fabrikc.Scene((), "m")).clearance[0, 0] == np.inf
+
+
+def test_prefer_picks_among_the_clear_solutions():
+    robot, scene, targets = _crsolver("cr4x", "lattice", 12)
+    for row in targets:
+        first = fabrikc.solve(robot, row[:3], row[3:], obstacles=scene, tol=1e-5)
+        most = fabrikc.solve(robot, row[:3], row[3:], obstacles=scene, tol=1e-5, prefer="clearance")
+        least = fabrikc.solve(robot, row[:3], row[3:], obstacles=scene, tol=1e-5, prefer="least_bend")
+        assert first.converged and most.converged and least.converged
+        assert most.clearance.distance >= first.clearance.distance >= 0.0 and least.clearance.distance >= 0.0
+        assert np.sum(least.configuration.theta ** 2) <= np.sum(first.configuration.theta ** 2) + 1e-12
+        assert most.iterations <= fabrikc.DEFAULT_MAX_ITER
+        assert sampled_clearance(robot, most.configuration, scene.obstacles) >= most.clearance.distance - 1e-12
+    with pytest.raises(fabrikc.InputError, match=r"prefer: prefer must be one of start, clearance, least_bend, got 'most'"):
+        fabrikc.solve(robot, targets[0, :3], obstacles=scene, prefer="most")

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -30,7 +30,11 @@ from ._results import IN_COLLISION, SolveResult
 from ._sampling import random_configurations
 from ._scene import Obstacle, Scene, as_scene
 
-__all__ = ["ClearedResult", "solve_among", "DEFAULT_SEEDS"]
+__all__ = ["ClearedResult", "solve_among", "DEFAULT_SEEDS", "Prefer", "PREFER"]
+
+#: How a solve among obstacles chooses among the clear solutions it finds.
+Prefer = Literal["start", "clearance", "least_bend"]
+PREFER: tuple[Prefer, ...] = ("start", "clearance", "least_bend")
 
 #: Restarts tried after the caller's start when its solution collides.
 DEFAULT_SEEDS = 64
@@ -79,20 +83,30 @@ class ClearedResult(SolveResult):
 
 
 def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | Sequence[Obstacle], margin: float,
-                seeds: int, options: dict[str, Any]) -> ClearedResult:
-    """:func:`fabrikc.solve` with ``obstacles=`` (module docstring)."""
+                seeds: int, options: dict[str, Any], prefer: Prefer = "start") -> ClearedResult:
+    """:func:`fabrikc.solve` with ``obstacles=`` (module docstring). ``prefer="start"`` returns
+    the first clear solution (the caller's start first); ``"clearance"`` and ``"least_bend"``
+    go on through every seed within the budget and return the clear solution of most clearance,
+    or of least bending (Σθ²)."""
     from ._solver import solve
 
     if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not math.isfinite(margin):
         raise InputError(f"margin must be a finite number, got {margin!r}", location="margin")
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 0:
         raise InputError(f"seeds must be an integer >= 0, got {seeds!r}", location="seeds")
+    if prefer not in PREFER:
+        raise InputError(f"prefer must be one of {', '.join(PREFER)}, got {prefer!r}", location="prefer")
     scene = as_scene(obstacles, robot.units)
     budget = int(options.pop("max_iter"))
     result = solve(robot, position, direction, max_iter=budget, **options)
     used, restarts = result.iterations, result.restarts
     best, best_clear = result, clearance(robot, result.configuration, scene)
-    if result.converged and best_clear.distance >= margin or result.reason in ("beyond reach", "outside the bending limits"):
+    chosen: tuple[float, SolveResult, Clearance] | None = None  # (the preference's cost, the solution, its clearance)
+    if result.converged and best_clear.distance >= margin:
+        chosen = (_cost(prefer, result, best_clear), result, best_clear)
+        if prefer == "start":
+            return ClearedResult(result, best_clear, margin, used, restarts)
+    if result.reason in ("beyond reach", "outside the bending limits"):
         return ClearedResult(best, best_clear, margin, used, restarts)
     options.pop("initial", None)
     best_converged = result.converged
@@ -105,10 +119,23 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
             continue
         clear = clearance(robot, trial.configuration, scene)
         if clear.distance >= margin:
-            return ClearedResult(trial, clear, margin, used, restarts)
-        if not best_converged or clear.distance > best_clear.distance:
+            if prefer == "start":
+                return ClearedResult(trial, clear, margin, used, restarts)
+            cost = _cost(prefer, trial, clear)
+            if chosen is None or cost < chosen[0]:
+                chosen = (cost, trial, clear)
+        elif not best_converged or clear.distance > best_clear.distance:
             best, best_clear, best_converged = trial, clear, True
+    if chosen is not None:
+        return ClearedResult(chosen[1], chosen[2], margin, used, restarts)
     return ClearedResult(best, best_clear, margin, used, restarts)
+
+
+def _cost(prefer: Prefer, result: SolveResult, clear: Clearance) -> float:
+    """What ``prefer`` minimises among clear solutions."""
+    if prefer == "clearance":
+        return -clear.distance
+    return float(np.sum(result.configuration.theta**2))  # least_bend (start never compares)
 
 
 def _seed_bank(robot: Robot) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._avoid import DEFAULT_SEEDS
+from ._avoid import DEFAULT_SEEDS, Prefer
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import SOLVE_PACKED
@@ -132,6 +132,7 @@ def solve(
     obstacles: Scene | Sequence[Obstacle] | None = None,
     margin: float = 0.0,
     seeds: int = DEFAULT_SEEDS,
+    prefer: Prefer = "start",
 ) -> SolveResult:
     """Solve the inverse kinematics for a tip position and pointing direction.
 
@@ -166,12 +167,15 @@ def solve(
             ``max_iter``.
         margin: The clearance required, robot units (kept apart from the body radius).
         seeds: Restarts tried among obstacles after the start's solution collides.
+        prefer: Among obstacles, which clear solution to return: ``"start"`` the first found
+            (the caller's start first, the default), ``"clearance"`` the one of most clearance,
+            ``"least_bend"`` the one of least Σθ², both over every seed within ``max_iter``.
     """
     if obstacles is not None:
         from ._avoid import solve_among
 
         options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method, "history": history}
-        cleared = solve_among(robot, position, direction, obstacles, margin, seeds, options)
+        cleared = solve_among(robot, position, direction, obstacles, margin, seeds, options, prefer)
         if strict and not cleared.converged:
             raise UnreachableTarget(cleared, cleared.position_error)
         return cleared
