@@ -244,3 +244,23 @@ def test_prefer_picks_among_the_clear_solutions():
         assert sampled_clearance(robot, most.configuration, scene.obstacles) >= most.clearance.distance - 1e-12
     with pytest.raises(fabrikc.InputError, match=r"prefer: prefer must be one of start, clearance, least_bend, got 'most'"):
         fabrikc.solve(robot, targets[0, :3], obstacles=scene, prefer="most")
+
+
+def test_a_path_among_obstacles_stays_clear():
+    from .test_path import smooth_path
+
+    robot, scene, _ = _crsolver("cr4x", "random", 0)
+    cfgs, P, Z = smooth_path(robot, 3, 40, np.random.default_rng(7))
+    path = fabrikc.solve_path(robot, P, Z, obstacles=scene, tol=1e-5)
+    clear_ways = np.array([fabrikc.clearance(robot, fabrikc.Configuration.from_array(robot, c), scene).distance >= 0 for c in cfgs])
+    assert path.converged[clear_ways].all()  # a waypoint with a clear shape on the path is solved clear
+    for k in np.flatnonzero(path.converged):
+        assert sampled_clearance(robot, path.configuration(k), scene.obstacles) >= path.clearance[k, 0] - 1e-12 >= -1e-12
+    assert not path.in_collision[path.converged].any()
+    blind = fabrikc.solve_path(robot, P, Z, tol=1e-5)
+    assert path.clearance.shape == (len(P), 4) and blind.clearance is None
+    blind_clear = np.array([fabrikc.clearance(robot, blind.configuration(k), scene).distance >= 0 for k in range(len(P))])
+    first_hit = int(np.argmin(blind_clear)) if not blind_clear.all() else len(P)
+    assert first_hit > 10  # up to the first blind collision the two paths are the same solutions
+    assert np.allclose(path.configurations[:first_hit], blind.configurations[:first_hit], atol=1e-4)  # the same branch (per call and compiled loop round apart)
+    assert np.allclose(path.step[:first_hit], blind.step[:first_hit], atol=1e-4)

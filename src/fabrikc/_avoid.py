@@ -209,7 +209,6 @@ def clear_batch(robot: Robot, targets: np.ndarray, has_dir: bool, cfg: np.ndarra
         r = solve_among(robot, targets[k, :3], z, scene, margin, seeds, dict(options))
         info[k] = r._out[:N_INFO]
         cfg[k] = r.configuration.as_array()
-        c = r.clearance
-        clear[k] = (c.distance, c.segment, c.s, c.obstacle)
+        clear[k] = r.clearance.as_row()
     met = is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol)
     return clear, met & (clear[:, 0] < margin)

@@ -56,6 +56,11 @@ class Clearance:
     s: float | None
     obstacle: int | None
 
+    def as_row(self) -> tuple[float, float, float, float]:
+        """(distance, segment, s, obstacle) as BatchResult.clearance holds it (-1 for none)."""
+        return (self.distance, -1 if self.segment is None else self.segment, 0.0 if self.s is None else self.s,
+                -1 if self.obstacle is None else self.obstacle)
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON ``"clearance"`` object (``distance`` null for a scene with no obstacles)."""
         finite = math.isfinite(self.distance)
@@ -178,6 +183,5 @@ def clearance_rows(robot: Robot, cfgs: np.ndarray, scene: Scene) -> np.ndarray:
         out[:, 3] = spheres[out[:, 3].astype(np.int64)]
         return out
     for k in range(cfgs.shape[0]):
-        c = clearance(robot, Configuration._trusted(robot, np.ascontiguousarray(cfgs[k])), scene)
-        out[k] = (c.distance, -1 if c.segment is None else c.segment, 0.0 if c.s is None else c.s, -1 if c.obstacle is None else c.obstacle)
+        out[k] = clearance(robot, Configuration._trusted(robot, np.ascontiguousarray(cfgs[k])), scene).as_row()
     return out

@@ -10,6 +10,7 @@ there, and following the path means a sudden change of shape.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -24,7 +25,9 @@ from ._core.layout import N_INFO, pack_params
 from ._errors import InputError
 from ._model import Robot, SegmentType
 from ._options import DEFAULT_MAX_ITER, Method, check_options
-from ._results import BatchResult
+from ._results import IN_COLLISION, BatchResult
+from ._scene import Obstacle, Scene
+from ._avoid import DEFAULT_SEEDS
 from ._solver import initial_array
 
 __all__ = ["PathResult", "solve_path", "step_sizes", "DEFAULT_MAX_STEP"]
@@ -84,6 +87,9 @@ def solve_path(
     tol: float | None = None,
     max_iter: int = DEFAULT_MAX_ITER,
     method: Method = "fabrikc",
+    obstacles: Scene | Sequence[Obstacle] | None = None,
+    margin: float = 0.0,
+    seeds: int = DEFAULT_SEEDS,
 ) -> PathResult:
     """Solve the waypoints of a path in order, each from the last converged solution before it.
 
@@ -96,6 +102,11 @@ def solve_path(
         max_step: The largest :func:`step_sizes` change that is not a jump (default
             :data:`DEFAULT_MAX_STEP`).
         tol, max_iter, method: As for :func:`~fabrikc.solve`, for every waypoint.
+        obstacles, margin, seeds: As for :func:`~fabrikc.solve`: every waypoint is solved
+            among the obstacles, from the last converged (clear) solution, one call each; a
+            waypoint whose solution from there collides is solved from the seed bank, and its
+            step says how far the robot had to move (``jump``). ``clearance`` and
+            ``in_collision`` as in :class:`BatchResult`.
     """
     arrays = arrays_of(robot)
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
@@ -107,10 +118,16 @@ def solve_path(
     n = targets.shape[0]
     cfg = np.empty((n, robot.n_segments, 3))
     info = np.empty((n, N_INFO))
-    if n:
+    extra: dict[str, Any] = {}
+    if obstacles is not None:
+        extra = _among(robot, targets, directions is not None, initial, (obstacles, margin, seeds), {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
+    elif n:
         with compile_notice("batch solver"):
             solve_many(arrays.blob, targets, start, pack_params(directions is not None, tol, max_iter, code, initial is None), cfg, info, True)
     fields = batch_arrays(cfg, info, tol)
+    if obstacles is not None:
+        fields["converged"] = fields["converged"] & ~extra["in_collision"]
+        fields["converged"].setflags(write=False)
     before = _previous(cfg, fields["converged"], start, initial is not None)
     step = step_sizes(robot, before, cfg)
     tendon_step = None
@@ -121,7 +138,31 @@ def solve_path(
     for arr in (step, jump):
         arr.setflags(write=False)
     return PathResult(robot=robot, method=method, has_direction=directions is not None, step=step, jump=jump, max_step=limit,
-                      tendon_step=tendon_step, **fields)
+                      tendon_step=tendon_step, **fields, **extra)
+
+
+def _among(robot: Robot, targets: np.ndarray, has_dir: bool, initial: Any, among: tuple[Any, float, int], options: dict[str, Any],
+           cfg: np.ndarray, info: np.ndarray) -> dict[str, Any]:
+    """The waypoints solved among obstacles one call each, from the last converged one (into
+    cfg (N, n, 3) and info (N, N_INFO)); returns the clearance (N, 4) and in_collision (N,)."""
+    from ._solver import solve
+
+    obstacles, margin, seeds = among
+    clear = np.empty((targets.shape[0], 4))
+    in_collision = np.zeros(targets.shape[0], dtype=bool)
+    start = initial
+    for k in range(targets.shape[0]):
+        z = targets[k, 3:] if has_dir else None
+        r = solve(robot, targets[k, :3], z, initial=start, obstacles=obstacles, margin=margin, seeds=seeds, **options)
+        info[k] = r._out[:N_INFO]
+        cfg[k] = r.configuration.as_array()
+        clear[k] = r.clearance.as_row()
+        in_collision[k] = r.reason == IN_COLLISION
+        if r.converged:
+            start = r
+    for arr in (clear, in_collision):
+        arr.setflags(write=False)
+    return {"clearance": clear, "in_collision": in_collision}
 
 
 def _previous(cfg: np.ndarray, converged: np.ndarray, start: np.ndarray, has_start: bool) -> np.ndarray:
