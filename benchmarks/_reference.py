@@ -54,11 +54,12 @@ def verified(robot, cfgs, positions, directions, tol=1e-3, angle_tol_deg=0.01):
     return ok
 
 
-def backbone_points(robot: fabrikc.Robot, cfg: np.ndarray, segment: int, count: int) -> np.ndarray:
-    """``count`` evenly spaced points (count, 3) of a segment's backbone for configuration
-    ``cfg`` (n, 3): the tips of the chain cut at arc length s, bent there by θ·s/L."""
-    s = np.linspace(0.0, cfg[segment, 2], count)
-    cut = np.repeat(cfg[None], count, axis=0)
+def backbone_points(robot: fabrikc.Robot, cfg: np.ndarray, segment: int, count: int | np.ndarray) -> np.ndarray:
+    """Points (k, 3) of a segment's backbone for configuration ``cfg`` (n, 3): ``count`` evenly
+    spaced ones, or those at the arc lengths ``count`` (an array); the tips of the chain cut at
+    arc length s, bent there by θ·s/L."""
+    s = np.linspace(0.0, cfg[segment, 2], count) if np.ndim(count) == 0 else np.asarray(count, dtype=float)
+    cut = np.repeat(cfg[None], len(s), axis=0)
     cut[:, segment, 2] = s
     cut[:, segment, 0] = cfg[segment, 0] * s / cfg[segment, 2]
     cut[:, segment + 1 :, 2] = 0.0

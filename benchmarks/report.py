@@ -238,7 +238,7 @@ def _obstacles(res: dict[str, Any]) -> list[str]:
          "run after the loop). Success: tip within 1e-5 m, "
          "direction within 1e-6 rad, limits kept and the body (radius 0.1 m) clear of every sphere, checked by a clearance "
          "computed in the benchmark from the independent forward kinematics (2001 points per segment and the 1-Lipschitz bound "
-         "between them). Restarts: the solver's own plus the seeded restarts among obstacles. Blind: the same solve without "
+         "between them, intervals it cannot clear sampled 64 times finer, up to four times). Restarts: the solver's own plus the seeded restarts among obstacles. Blind: the same solve without "
          "the scene, clear by chance. Goals: success ≥ 99.5 % on every row; median ≤ 200 µs, p99 ≤ 5 ms.\n",
          "| robot | scene | targets | success | in collision | median µs | p99 µs | mean restarts | blind solve clear |",
          "|---|---|---|---|---|---|---|---|---|"]

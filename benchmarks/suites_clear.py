@@ -34,13 +34,29 @@ class SceneRow:
 
 def verified_clear(robot: fabrikc.Robot, cfg: np.ndarray, scene: fabrikc.Scene) -> bool:
     """Clearance >= 0 for sure: backbone points of every segment by the independent forward
-    kinematics, and the 1-Lipschitz bound over the gaps between them (h/2)."""
+    kinematics, and the 1-Lipschitz bound between them (an interval [a, b] holds no value
+    below (f(a) + f(b) - (b - a)) / 2); intervals the bound cannot clear are sampled 64 times
+    finer, at most four times (down to ~1e-10 of a segment), before the answer is no."""
     centers = np.array([ob.center for ob in scene.obstacles])
     radii = np.array([ob.radius for ob in scene.obstacles])
-    for i, seg in enumerate(robot.segments):
-        p = backbone_points(robot, cfg, i, _SAMPLES)
-        gap = np.linalg.norm(p[:, None, :] - centers[None], axis=2) - radii - seg.radius
-        if gap.min() - cfg[i, 2] / (_SAMPLES - 1) / 2 < 0.0:
+
+    def gap(i: int, s: np.ndarray) -> np.ndarray:
+        p = backbone_points(robot, cfg, i, s)
+        return (np.linalg.norm(p[:, None, :] - centers[None], axis=2) - radii).min(axis=1) - robot.segments[i].radius
+
+    for i in range(robot.n_segments):
+        s = np.linspace(0.0, cfg[i, 2], _SAMPLES)
+        f = gap(i, s)
+        for _ in range(5):
+            if f.min() < 0.0:
+                return False
+            bound = (f[:-1] + f[1:] - np.diff(s)) / 2
+            open_ = np.flatnonzero(bound < 0.0)
+            if not open_.size:
+                break
+            fine = np.concatenate([np.linspace(s[k], s[k + 1], 65) for k in open_])
+            s, f = fine, gap(i, fine)
+        else:
             return False
     return True
 

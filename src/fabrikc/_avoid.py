@@ -38,6 +38,10 @@ PREFER: tuple[Prefer, ...] = ("start", "clearance", "least_bend")
 
 #: Restarts tried after the caller's start when its solution collides.
 DEFAULT_SEEDS = 64
+#: The iterations a restart from the bank may use: a start near the target converges in a few
+#: (random reachable targets: p99 8–11 from the straight start), and one that does not should
+#: leave the budget to the next seeds.
+SEED_MAX_ITER = 50
 #: Configurations in a robot's seed bank.
 BANK = 4096
 _SEED = 20261217  # the bank is the same for every call: a query's answer is repeatable
@@ -113,7 +117,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     for start in _nearest_clear_seeds(robot, scene, position, direction, margin, seeds):
         if used >= budget:
             break
-        trial = solve(robot, position, direction, initial=start, max_iter=budget - used, **options)
+        trial = solve(robot, position, direction, initial=start, max_iter=min(budget - used, SEED_MAX_ITER), **options)
         used, restarts = used + trial.iterations, restarts + trial.restarts + 1
         if not trial.converged:
             continue
