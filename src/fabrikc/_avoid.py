@@ -22,7 +22,6 @@ import numpy as np
 from ._clearance import Clearance, clearance, clearance_rows
 from ._core.layout import Info
 from ._compiled import arrays_of
-from ._core.clearance import many_clearances
 from ._core.entry import forward_tips
 from ._errors import InputError
 from ._model import Configuration, Robot
@@ -163,11 +162,7 @@ def _bank_clearances(robot: Robot, scene: Scene) -> np.ndarray:
     if kept is not None and kept[0] is scene:
         known: np.ndarray = kept[1]
         return known
-    cfgs, _ = _seed_bank(robot)
-    arrays = arrays_of(robot)
-    out = np.empty((len(cfgs), 4))
-    many_clearances(arrays.table, arrays.base, cfgs, arrays.body, scene.spheres()[1], out)
-    distances = out[:, 0].copy()
+    distances = clearance_rows(robot, _seed_bank(robot)[0], scene)[:, 0].copy()
     distances.setflags(write=False)
     robot._derived["bank_clearances"] = (scene, distances)
     return distances
@@ -196,11 +191,11 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: A
 
 
 def clear_batch(robot: Robot, targets: np.ndarray, has_dir: bool, cfg: np.ndarray, info: np.ndarray, tol: float,
-                among: tuple[Scene | Sequence[Obstacle], float, int], options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+                among: tuple[Scene | Sequence[Obstacle], float, int], options: dict[str, Any]) -> np.ndarray:
     """``solve_batch`` with ``obstacles=``: the batch's configurations (N, n, 3) and infos (N,
     N_INFO) are kept where they clear the scene by the margin; the other rows that met their
     target are solved again, one by one, as ``solve(..., obstacles=)`` would (rows replaced in
-    place). Returns (clearance rows (N, 4): distance, segment, s, obstacle; in collision (N,))."""
+    place). Returns the clearance rows (N, 4): distance, segment, s, obstacle."""
     from ._core.layout import N_INFO
     from ._options import is_converged
 
@@ -214,5 +209,4 @@ def clear_batch(robot: Robot, targets: np.ndarray, has_dir: bool, cfg: np.ndarra
         info[k] = r._out[:N_INFO]
         cfg[k] = r.configuration.as_array()
         clear[k] = r.clearance.as_row()
-    met = is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol)
-    return clear, met & (clear[:, 0] < margin)
+    return clear

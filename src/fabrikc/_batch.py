@@ -20,7 +20,7 @@ from ._scene import Obstacle, Scene
 from ._solver import initial_array
 from ._avoid import DEFAULT_SEEDS
 
-__all__ = ["BatchResult", "solve_batch", "target_rows", "batch_arrays", "batch_result"]
+__all__ = ["BatchResult", "solve_batch", "target_rows", "batch_arrays", "cleared_arrays", "batch_result"]
 
 
 def _rows3(value: npt.ArrayLike, what: str) -> np.ndarray:
@@ -114,13 +114,8 @@ def solve_batch(
     from ._avoid import clear_batch
 
     options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method}
-    clear, in_collision = clear_batch(robot, targets, has_dir, cfg, info, tol, (obstacles, margin, seeds), options)
-    arrays_ = batch_arrays(cfg, info, tol)
-    converged = arrays_["converged"] & (clear[:, 0] >= margin)
-    for arr in (converged, clear, in_collision):
-        arr.setflags(write=False)
-    arrays_["converged"] = converged
-    return BatchResult(robot=robot, method=method, has_direction=has_dir, clearance=clear, in_collision=in_collision, **arrays_)
+    clear = clear_batch(robot, targets, has_dir, cfg, info, tol, (obstacles, margin, seeds), options)
+    return BatchResult(robot=robot, method=method, has_direction=has_dir, **cleared_arrays(cfg, info, tol, clear, margin))
 
 
 def batch_arrays(cfg: np.ndarray, info: np.ndarray, tol: float) -> dict[str, np.ndarray]:
@@ -144,6 +139,19 @@ def batch_arrays(cfg: np.ndarray, info: np.ndarray, tol: float) -> dict[str, np.
     for arr in arrays.values():
         arr.setflags(write=False)  # a result, read-only like SolveResult's
     return arrays
+
+
+def cleared_arrays(cfg: np.ndarray, info: np.ndarray, tol: float, clear: np.ndarray, margin: float) -> dict[str, np.ndarray]:
+    """:func:`batch_arrays` among obstacles: ``converged`` also requires the clearance rows
+    ``clear`` (N, 4) to keep ``margin``; with ``clearance`` and ``in_collision`` (the target met,
+    the body not clear), all read-only."""
+    fields = batch_arrays(cfg, info, tol)
+    keeps = clear[:, 0] >= margin
+    converged, in_collision = fields["converged"] & keeps, fields["converged"] & ~keeps
+    for arr in (converged, in_collision, clear):
+        arr.setflags(write=False)
+    fields.update(converged=converged, clearance=clear, in_collision=in_collision)
+    return fields
 
 
 def batch_result(robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, method: str, has_direction: bool) -> BatchResult:

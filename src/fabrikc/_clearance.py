@@ -29,7 +29,7 @@ from ._core.clearance import many_clearances, sphere_clearance
 from ._model import Configuration, Robot, SegmentType
 from ._scene import Obstacle, Scene, Sphere, as_scene
 
-__all__ = ["Clearance", "clearance", "clearance_rows", "backbone_points", "point_at", "TOL"]
+__all__ = ["Clearance", "clearance", "clearance_rows", "point_at", "TOL"]
 
 #: Certified accuracy of a clearance, relative to the robot's longest reach (sum of the
 #: segments' maximum lengths).
@@ -102,11 +102,6 @@ def _pieces(configuration: Configuration) -> list[_Piece]:
         bend = across / size if size > 0.0 and theta > 0.0 else frames[i, :3, 0]
         pieces.append(_Piece(origin, frames[i + 1, :3, 3], tangent, bend, theta, float(configuration.length[i])))
     return pieces
-
-
-def backbone_points(robot: Robot, configuration: Configuration, per_segment: int = 64) -> list[np.ndarray]:
-    """Evenly spaced backbone points of every segment, each (per_segment, 3) (for drawing)."""
-    return [p.points(np.linspace(0.0, p.length, per_segment)) for p in _pieces(configuration)]
 
 
 def point_at(configuration: Configuration, segment: int, s: float) -> np.ndarray:

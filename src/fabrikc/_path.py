@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._actuation import actuation
-from ._batch import batch_arrays, target_rows
+from ._batch import batch_arrays, cleared_arrays, target_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import solve_many
@@ -25,7 +25,7 @@ from ._core.layout import N_INFO, pack_params
 from ._errors import InputError
 from ._model import Robot, SegmentType
 from ._options import DEFAULT_MAX_ITER, Method, check_options
-from ._results import IN_COLLISION, BatchResult
+from ._results import BatchResult
 from ._scene import Obstacle, Scene
 from ._avoid import DEFAULT_SEEDS
 from ._solver import initial_array
@@ -118,16 +118,14 @@ def solve_path(
     n = targets.shape[0]
     cfg = np.empty((n, robot.n_segments, 3))
     info = np.empty((n, N_INFO))
-    extra: dict[str, Any] = {}
     if obstacles is not None:
-        extra = _among(robot, targets, directions is not None, initial, (obstacles, margin, seeds), {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
-    elif n:
-        with compile_notice("batch solver"):
-            solve_many(arrays.blob, targets, start, pack_params(directions is not None, tol, max_iter, code, initial is None), cfg, info, True)
-    fields = batch_arrays(cfg, info, tol)
-    if obstacles is not None:
-        fields["converged"] = fields["converged"] & ~extra["in_collision"]
-        fields["converged"].setflags(write=False)
+        clear = _among(robot, targets, directions is not None, initial, (obstacles, margin, seeds), {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
+        fields = cleared_arrays(cfg, info, tol, clear, margin)
+    else:
+        if n:
+            with compile_notice("batch solver"):
+                solve_many(arrays.blob, targets, start, pack_params(directions is not None, tol, max_iter, code, initial is None), cfg, info, True)
+        fields = batch_arrays(cfg, info, tol)
     before = _previous(cfg, fields["converged"], start, initial is not None)
     step = step_sizes(robot, before, cfg)
     tendon_step = None
@@ -138,18 +136,17 @@ def solve_path(
     for arr in (step, jump):
         arr.setflags(write=False)
     return PathResult(robot=robot, method=method, has_direction=directions is not None, step=step, jump=jump, max_step=limit,
-                      tendon_step=tendon_step, **fields, **extra)
+                      tendon_step=tendon_step, **fields)
 
 
 def _among(robot: Robot, targets: np.ndarray, has_dir: bool, initial: Any, among: tuple[Any, float, int], options: dict[str, Any],
-           cfg: np.ndarray, info: np.ndarray) -> dict[str, Any]:
+           cfg: np.ndarray, info: np.ndarray) -> np.ndarray:
     """The waypoints solved among obstacles one call each, from the last converged one (into
-    cfg (N, n, 3) and info (N, N_INFO)); returns the clearance (N, 4) and in_collision (N,)."""
+    cfg (N, n, 3) and info (N, N_INFO)); returns their clearance rows (N, 4)."""
     from ._solver import solve
 
     obstacles, margin, seeds = among
     clear = np.empty((targets.shape[0], 4))
-    in_collision = np.zeros(targets.shape[0], dtype=bool)
     start = initial
     for k in range(targets.shape[0]):
         z = targets[k, 3:] if has_dir else None
@@ -157,12 +154,9 @@ def _among(robot: Robot, targets: np.ndarray, has_dir: bool, initial: Any, among
         info[k] = r._out[:N_INFO]
         cfg[k] = r.configuration.as_array()
         clear[k] = r.clearance.as_row()
-        in_collision[k] = r.reason == IN_COLLISION
         if r.converged:
             start = r
-    for arr in (clear, in_collision):
-        arr.setflags(write=False)
-    return {"clearance": clear, "in_collision": in_collision}
+    return clear
 
 
 def _previous(cfg: np.ndarray, converged: np.ndarray, start: np.ndarray, has_start: bool) -> np.ndarray:

@@ -160,13 +160,11 @@ def solve(
             non-converged result.
         obstacles: A :class:`Scene` (any units) or obstacles in robot units: ``converged``
             then also requires the body (each segment's ``radius`` around its backbone) to
-            clear every obstacle by ``margin``; the result carries ``clearance``, and a
-            target met only in collision ends as "in collision" with the configuration of
-            most clearance. A first step: the iteration does not yet see the obstacles; a
-            solution that collides is followed by up to ``seeds`` seeded restarts, all within
-            ``max_iter``.
+            clear them by ``margin``; the result carries ``clearance``; a target met only in
+            collision is "in collision", with the clearest configuration. A solution that
+            collides is followed by restarts from the robot's seed bank (``_avoid``).
         margin: The clearance required, robot units (kept apart from the body radius).
-        seeds: Restarts tried among obstacles after the start's solution collides.
+        seeds: Restarts (within ``max_iter``) after the start's solution collides.
         prefer: Among obstacles, which clear solution to return: ``"start"`` the first found
             (the caller's start first, the default), ``"clearance"`` the one of most clearance,
             ``"least_bend"`` the one of least Σθ², both over every seed within ``max_iter``.

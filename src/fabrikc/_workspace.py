@@ -10,8 +10,8 @@ iteration bound ``max_iter``: "solvable" means solved within it.
 
 Among obstacles (``scene``), solvable also means with the body clear of them by ``margin``: a
 centre inside an obstacle (the tip is part of the body) is answered at once; a batch solution
-that clears the scene is kept; the others are solved again one by one, ``solve(...,
-obstacles=scene)``, here (not on a cluster).
+that clears the scene is kept; the others are solved again one by one, here (not on a cluster):
+``solve_batch(..., obstacles=scene)``.
 """
 
 from __future__ import annotations
@@ -26,10 +26,9 @@ from typing import Any
 import numpy as np
 
 from ._batch import solve_batch
-from ._clearance import clearance
 from ._errors import InputError
 from ._io import robot_from_dict
-from ._model import Configuration, Robot, SegmentType
+from ._model import Robot, SegmentType
 from ._scene import Scene, as_scene
 
 __all__ = ["WorkspaceMap", "workspace", "sphere_directions", "WORKSPACE_MAX_ITER"]
@@ -166,8 +165,8 @@ def workspace(
         ok = np.zeros(P.shape[0], dtype=bool)
         for i in range(0, P.shape[0], _BATCH):
             z = None if Z is None else Z[i : i + _BATCH]
-            batch = solve_batch(robot, P[i : i + _BATCH], z, max_iter=max_iter, client=client)
-            ok[i : i + _BATCH] = batch.converged if among is None else _clear_rows(robot, batch, P[i : i + _BATCH], z, among, margin, max_iter)
+            ok[i : i + _BATCH] = solve_batch(robot, P[i : i + _BATCH], z, max_iter=max_iter, client=client, obstacles=among,
+                                             margin=margin).converged
             done[0] += min(_BATCH, P.shape[0] - i)
             if progress is not None:
                 progress(done[0], total)
@@ -185,16 +184,3 @@ def workspace(
         progress(total, total)
     return WorkspaceMap(robot, float(voxel), origin, reachable.reshape(n, n, n), dexterity.reshape(n, n, n), dirs, int(max_iter))
 
-
-def _clear_rows(robot: Robot, batch: Any, P: np.ndarray, Z: np.ndarray | None, scene: Scene, margin: float, max_iter: int) -> np.ndarray:
-    """Per query (P (k, 3), Z (k, 3) or None) of a batch: solved with the body clear of the
-    scene; a query whose batch solution collides is solved again among the obstacles."""
-    from ._solver import solve
-
-    ok = batch.converged.copy()
-    for k in np.flatnonzero(ok):
-        cfg = Configuration._trusted(robot, np.ascontiguousarray(batch.configurations[k]))
-        if clearance(robot, cfg, scene).distance < margin:
-            z = None if Z is None else Z[k]
-            ok[k] = solve(robot, P[k], z, max_iter=max_iter, obstacles=scene, margin=margin).converged
-    return np.asarray(ok, dtype=bool)

@@ -11,10 +11,11 @@ from ._draw import SEGMENT_STYLE, backbone, draw_chain, draw_history, draw_robot
 from ._files import animate_path, animate_phases, plot_many, plot_solution
 from ._html import HTML_SIZE, write_html, write_path_html
 from ._maps import plot_workspace
-from ._obstacles import plot_among
+from ._obstacles import plot_among, rotation_to
 
 __all__ = [
     "plot_among",
+    "rotation_to",
     "SEGMENT_STYLE",
     "backbone",
     "virtual_chain",

@@ -15,18 +15,21 @@ from .._results import SolveResult
 from .._scene import Box, Capsule, HalfSpace, Scene, Sphere
 from ._draw import draw_robot, draw_target, equal_axes, result_title
 
-__all__ = ["surfaces", "obstacle_colours", "plot_among", "CLEAR_COLOUR", "HIT_COLOUR"]
+__all__ = ["surfaces", "obstacle_colours", "plot_among", "rotation_to", "CLEAR_COLOUR", "HIT_COLOUR"]
 
 CLEAR_COLOUR, HIT_COLOUR = "lightsteelblue", "tomato"
 _N = 24  # grid lines per surface direction
 
 
-def _frame_of(axis: np.ndarray) -> np.ndarray:
-    """Two unit vectors (2, 3) across the unit vector ``axis``."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(axis, helper)
-    u /= np.linalg.norm(u)
-    return np.stack([u, np.cross(axis, u)])
+def rotation_to(axis: npt.ArrayLike) -> np.ndarray:
+    """A rotation (3, 3) whose z column is the direction of ``axis`` (its x, y columns: two unit
+    vectors across it, for drawing round things and planes about it)."""
+    z = np.asarray(axis, dtype=float)
+    z = z / np.linalg.norm(z)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
 
 
 Grids = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -46,7 +49,7 @@ def surfaces(ob: Any, size: float) -> list[Grids]:
         length = float(np.linalg.norm(axis))
         out: list[Grids] = [_ball(ob.start, ob.radius), _ball(ob.end, ob.radius)]
         if length > 0:
-            across = _frame_of(axis / length)
+            across = rotation_to(axis)[:, :2].T
             a, t = np.meshgrid(np.linspace(0, 2 * np.pi, _N), np.linspace(0, 1, 2))
             grid = ob.start + t[..., None] * axis + ob.radius * (np.cos(a)[..., None] * across[0] + np.sin(a)[..., None] * across[1])
             out.append((grid[..., 0], grid[..., 1], grid[..., 2]))
@@ -65,7 +68,7 @@ def surfaces(ob: Any, size: float) -> list[Grids]:
                 faces.append((world[..., 0], world[..., 1], world[..., 2]))
         return faces
     if isinstance(ob, HalfSpace):
-        across = _frame_of(ob.normal)
+        across = rotation_to(ob.normal)[:, :2].T
         a, b = np.meshgrid(np.linspace(-size / 2, size / 2, 2), np.linspace(-size / 2, size / 2, 2))
         grid = ob.point + a[..., None] * across[0] + b[..., None] * across[1]
         return [(grid[..., 0], grid[..., 1], grid[..., 2])]

@@ -10,20 +10,12 @@ import numpy as np
 from .._clearance import clearance, point_at
 from .._model import Configuration
 from .._scene import Box, Capsule, HalfSpace, Scene, Sphere
+from ..plotting import rotation_to
 from ._scene import SceneFrame, wxyz_of
 
 __all__ = ["ObstacleDrawing"]
 
 _CLEAR, _NEAR, _HIT = (150, 150, 150), (240, 160, 40), (215, 40, 40)
-
-
-def _rotation_to(axis: np.ndarray) -> np.ndarray:
-    """A rotation (3, 3) taking z to the unit vector ``axis``."""
-    z = axis / np.linalg.norm(axis)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
 
 
 def _anchor(ob: Any) -> np.ndarray:
@@ -85,10 +77,10 @@ class ObstacleDrawing:
                      for end, p in (("start", ob.start), ("end", ob.end))]
             if length > 0.0:
                 parts.append(api.add_cylinder(f"{name}/body", radius=ob.radius * k, height=length * k, color=_CLEAR,
-                                              wxyz=tuple(wxyz_of(_rotation_to(axis))), position=at(anchor), opacity=0.6))
+                                              wxyz=tuple(wxyz_of(rotation_to(axis))), position=at(anchor), opacity=0.6))
             return parts
         if isinstance(ob, HalfSpace):  # a thin slab of the plane, two reaches wide, on the blocked side
-            rot = _rotation_to(ob.normal)
+            rot = rotation_to(ob.normal)
             return [api.add_box(f"{name}/shape", color=_CLEAR, dimensions=(2.0, 2.0, 0.01), wxyz=tuple(wxyz_of(rot)),
                                 position=tuple(-0.005 * ob.normal), opacity=0.35)]
         raise TypeError(f"not an obstacle: {ob!r}")
