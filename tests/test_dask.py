@@ -109,3 +109,12 @@ def test_a_workspace_map_on_the_cluster_is_the_local_one(client, case1):
     local = fabrikc.workspace(case1, voxel=24.0, directions=6)
     remote = fabrikc.workspace(case1, voxel=24.0, directions=6, client=client)
     assert np.array_equal(local.reachable, remote.reachable) and np.array_equal(local.dexterity, remote.dexterity)
+
+
+def test_the_workspace_command_on_the_scheduler(client, tmp_path, capsys, case1):
+    local, remote = tmp_path / "local.npz", tmp_path / "remote.npz"
+    assert main(["workspace", CASE1, "--voxel", "24", "--directions", "6", "--out", str(local)]) == 0
+    assert main(["workspace", CASE1, "--voxel", "24", "--directions", "6", "--out", str(remote), "--scheduler", client.scheduler.address]) == 0
+    capsys.readouterr()
+    a, b = fabrikc.WorkspaceMap.load(local), fabrikc.WorkspaceMap.load(remote)
+    assert np.array_equal(a.reachable, b.reachable) and np.array_equal(a.dexterity, b.dexterity)

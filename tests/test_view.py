@@ -155,6 +155,57 @@ def test_the_command_prints_its_url_and_serves_until_interrupted():
             proc.kill()
 
 
+def test_a_path_is_played_back(case1):
+    from .test_path import smooth_path
+
+    _, P, Z = smooth_path(case1, 2, 20, np.random.default_rng(3))
+    view = Viewer(case1, port=0, path=(P, Z))
+    try:
+        want = fabrikc.solve_path(case1, P, Z)
+        assert np.array_equal(view.path.configurations, want.configurations) and view.path.converged.all()
+        view.waypoint.value = 7  # the slider: waypoint 7 drawn, its solution in the sliders and the status
+        _wait(lambda: view.status.content.startswith("**waypoint 7/20**"))
+        assert np.array_equal(view.configuration.as_array(), want.configurations[6])
+        assert np.allclose(view.frame.to_world(view.gizmo.position), P[6], atol=1e-9)
+    finally:
+        view.stop()
+
+
+def test_a_path_among_obstacles_is_solved_among_them():
+    root = EXAMPLES.parent / "benchmarks" / "data" / "crsolver"
+    robot, scene = fabrikc.load_robot(root / "robots" / "cr3x.toml"), fabrikc.load_scene(root / "scenes" / "lattice.toml")
+    rows = np.loadtxt(root / "cr3x_lattice.csv", delimiter=",", skiprows=1)[:4]
+    view = Viewer(robot, port=0, scene=scene, path=(rows[:, :3], rows[:, 3:]))
+    try:
+        assert view.path.clearance is not None and (view.path.clearance[view.path.converged, 0] >= 0.0).all()
+    finally:
+        view.stop()
+
+
+def test_the_command_takes_a_scene_a_path_and_a_host(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    root = EXAMPLES.parent / "benchmarks" / "data" / "crsolver"
+    path = tmp_path / "path.csv"
+    rows = np.loadtxt(root / "cr3x_random.csv", delimiter=",", skiprows=1)[:5]
+    path.write_text("x,y,z,dx,dy,dz\n" + "\n".join(",".join(map(repr, r)) for r in rows.tolist()) + "\n")
+    proc = subprocess.Popen([sys.executable, "-m", "fabrikc.cli", "view", str(root / "robots" / "cr3x.toml"), "--port", "0", "--host", "127.0.0.1",
+                             "--scene", str(root / "scenes" / "random.toml"), "--margin", "0.01", "--path", str(path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("fabrikc view: http://127.0.0.1:"), proc.stderr.read() if proc.poll() is not None else line
+        with urllib.request.urlopen(line.split()[2] + "/") as page:
+            assert page.status == 200
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
 def test_a_scene_is_drawn_and_kept_clear():
     root = EXAMPLES.parent / "benchmarks" / "data" / "crsolver"
     robot = fabrikc.load_robot(root / "robots" / "cr3x.toml")

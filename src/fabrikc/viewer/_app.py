@@ -113,7 +113,8 @@ class Viewer:
 
     def _path_controls(self, path: tuple[np.ndarray, np.ndarray | None]) -> PathResult:
         positions, directions = path
-        result = solve_path(self.robot, positions, directions)
+        among: dict[str, Any] = {} if self.scene is None else {"obstacles": self.scene, "margin": self.margin}
+        result = solve_path(self.robot, positions, directions, **among)
         gui = self.server.gui
         pts = self.frame.to_scene(positions)
         self.server.scene.add_line_segments("/path", np.stack([pts[:-1], pts[1:]], 1).astype(np.float32), (220, 20, 60),
