@@ -11,6 +11,12 @@ from fabrikc import SegmentType
 
 def tip_poses(robot: fabrikc.Robot, cfgs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Tip positions and directions (N, 3) for configurations (N, n, 3) = [θ, δ, L]."""
+    p, R = tip_frames(robot, cfgs)
+    return p, R[:, :, 2]
+
+
+def tip_frames(robot: fabrikc.Robot, cfgs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tip positions (N, 3) and tip frames (N, 3, 3) for configurations (N, n, 3) = [θ, δ, L]."""
     n_cfg = cfgs.shape[0]
     R = np.repeat(np.asarray(robot.base_rotation, dtype=float)[None], n_cfg, axis=0)
     p = np.repeat(np.asarray(robot.base_position, dtype=float)[None], n_cfg, axis=0)
@@ -35,7 +41,22 @@ def tip_poses(robot: fabrikc.Robot, cfgs: np.ndarray) -> tuple[np.ndarray, np.nd
         local_R = R_t1 @ Rz @ np.transpose(R_t1, (0, 2, 1))  # eq. (2)
         p = p + np.einsum("nij,nj->ni", R, local)
         R = R @ local_R
-    return p, R[:, :, 2]
+    return p, R
+
+
+def rotation_angles(R: np.ndarray, R_target: np.ndarray) -> np.ndarray:
+    """(N,) angles (rad) of R_iᵀ R*_i, by the trace and the skew part."""
+    M = np.einsum("nji,njk->nik", R, R_target)
+    skew = 0.5 * np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]], axis=1)
+    return np.arctan2(np.linalg.norm(skew, axis=1), 0.5 * (np.trace(M, axis1=1, axis2=2) - 1.0))
+
+
+def verified_poses(robot, cfgs, positions, rotations, tol=1e-3, angle_tol=1e-6):
+    """Per-target success for full poses: FK within tol, the rotation within angle_tol (rad),
+    every θ and length inside its limits."""
+    p, R = tip_frames(robot, cfgs)
+    ok = (np.linalg.norm(p - positions, axis=1) <= tol) & (rotation_angles(R, rotations) <= angle_tol)
+    return ok & verified(robot, cfgs, p, None, tol=np.inf)
 
 
 def verified(robot, cfgs, positions, directions, tol=1e-3, angle_tol_deg=0.01):

@@ -82,7 +82,7 @@ CSV_CASES = [
     ("nan", "x,y,z,dx,dy,dz\n1,2,3,0,0,1\n1,2,3,0,0,1\nnan,2,3,0,0,1\n", r": row 3: column x: must be finite, got nan$"),
     ("nan_direction", "x,y,z,dx,dy,dz\n1,2,3,nan,0,1\n", r": row 1: column dx: must be finite, got nan$"),
     ("zero_direction", "x,y,z,dx,dy,dz\n1,2,3,0,0,0\n", r": row 1: direction \(dx, dy, dz\) is zero$"),
-    ("bad_header", "a,b,c\n1,2,3\n", r": header: header must be x,y,z,dx,dy,dz or x,y,z, got a,b,c$"),
+    ("bad_header", "a,b,c\n1,2,3\n", r": header: header must be x,y,z,dx,dy,dz or x,y,z or x,y,z,qw,qx,qy,qz, got a,b,c$"),
     ("empty", "", r": empty file"),
     ("typo_in_header", "x,y,zz\n1,2,3\n", r": header: unknown column 'zz' \(did you mean z\?\)$"),
     ("position_only_columns", "x,y,z\n1,2,3,4\n", r": row 1: expected 3 columns \(x,y,z\), got 4$"),

@@ -41,7 +41,7 @@ def test_solve_single_prints_solution_object(capsys, case2):
     assert [c["type"] for c in obj["configuration"]] == ["prismatic", "continuum", "rigid", "continuum", "rigid"]
     assert set(obj["configuration"][1]) == {"type", "length", "theta", "delta"}
     assert set(obj["configuration"][0]) == {"type", "length"}
-    assert set(obj["tip"]) == {"position", "direction"}
+    assert set(obj["tip"]) == {"position", "direction", "quaternion"}
     # independent check: FK of the printed configuration
     fk = fabrikc.forward(case2, obj["configuration"])
     assert np.linalg.norm(fk.tip_position - p) <= 1e-3

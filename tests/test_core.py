@@ -259,14 +259,15 @@ def test_info_and_output_round_trip():
     cfg[1, 2] = 3.5
     hist[3] = 1.25
     assert layout.output_configuration(out, 2)[1, 2] == 3.5 and layout.output_history(out, 2)[3] == 1.25
-    assert out.shape == (layout.N_INFO + 6 + 4,) and layout.N_INFO == max(Info) + 1
+    assert out.shape == (layout.N_INFO + 6 + 4,) and layout.N_INFO == max(Info) + 3  # TIP_X: the last, three values
 
 
 def test_params_round_trip():
-    params = layout.pack_params(True, 2e-3, 77, layout.MethodCode.DLS, False)
+    params = layout.pack_params(layout.TargetKind.POSE, 2e-3, 77, layout.MethodCode.DLS, False)
     assert params.shape == (layout.N_PARAMS,) and params[Param.SWITCH] == layout.SWITCH_FRACTION
-    has_dir, default, opts = _read_params(params)
-    assert has_dir is True and default is False
+    kind, default, opts = _read_params(params)
+    assert kind == layout.TargetKind.POSE and default is False
+    assert _read_params(layout.pack_params(True, 2e-3, 77, layout.MethodCode.DLS, False))[0] == layout.TargetKind.DIRECTION
     assert (opts.tol, opts.max_iter, opts.method, opts.switch) == (2e-3, 77, layout.MethodCode.DLS, layout.SWITCH_FRACTION)
 
 

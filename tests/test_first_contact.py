@@ -239,7 +239,7 @@ def test_csv_output_has_named_columns_and_degrees(tmp_path, capsys, case1):
     assert code == 0
     rows = list(csv.DictReader(io.StringIO(out)))
     assert list(rows[0]) == ["row", "iterations", "restarts", "converged", "reason", "within_limits", "position_error",
-                             "direction_error_deg", "theta_0_deg", "delta_0_deg", "length_0", "theta_1_deg", "delta_1_deg",
+                             "direction_error_deg", "orientation_error_deg", "theta_0_deg", "delta_0_deg", "length_0", "theta_1_deg", "delta_1_deg",
                              "length_1", "theta_2_deg", "delta_2_deg", "length_2"]
     batch = fabrikc.solve_batch(case1, positions)
     assert len(rows) == 30

@@ -31,6 +31,7 @@ if TYPE_CHECKING:
     from ._results import BatchResult, ForwardResult, SolveResult, UnreachableTarget
     from ._sampling import random_configuration, random_configurations, random_targets
     from ._solver import forward, solve
+    from ._solve_all import DISTINCT_TOL, SolutionSet, solve_all
     from ._trace import ChainSnapshot, Trace, trace
 
 __version__ = "0.1.0"
@@ -50,6 +51,9 @@ _LAZY = {
     "PathResult": "._path",
     "step_sizes": "._path",
     "solve": "._solver",
+    "solve_all": "._solve_all",
+    "SolutionSet": "._solve_all",
+    "DISTINCT_TOL": "._solve_all",
     "forward": "._solver",
     "solve_batch": "._batch",
     "trace": "._trace",
@@ -116,6 +120,9 @@ __all__ = [
     "robot_from_dict",
     "solve",
     "solve_batch",
+    "solve_all",
+    "SolutionSet",
+    "DISTINCT_TOL",
     "trace",
     "__version__",
 ]

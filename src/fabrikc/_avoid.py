@@ -204,7 +204,7 @@ def clear_batch(robot: Robot, targets: np.ndarray, has_dir: bool, cfg: np.ndarra
     met = is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol)
     clear = clearance_rows(robot, cfg, scene)
     for k in np.flatnonzero(met & (clear[:, 0] < margin)):
-        z = targets[k, 3:] if has_dir else None
+        z = targets[k, 3:6] if has_dir else None
         r = solve_among(robot, targets[k, :3], z, scene, margin, seeds, dict(options))
         info[k] = r._out[:N_INFO]
         cfg[k] = r.configuration.as_array()

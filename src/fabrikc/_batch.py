@@ -11,16 +11,17 @@ import numpy.typing as npt
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import solve_many
-from ._core.layout import N_INFO, Info, pack_params
+from ._core.layout import DIRECTION_TOL, N_INFO, TARGET_WIDTH, Info, TargetKind, pack_params
 from ._errors import InputError
 from ._model import Robot
 from ._options import DEFAULT_MAX_ITER, Method, check_options, is_converged
+from ._orientation import rotation_rows
 from ._results import BatchResult
 from ._scene import Obstacle, Scene
 from ._solver import initial_array
 from ._avoid import DEFAULT_SEEDS
 
-__all__ = ["BatchResult", "solve_batch", "target_rows", "batch_arrays", "cleared_arrays", "batch_result"]
+__all__ = ["BatchResult", "solve_batch", "target_rows", "target_kind", "batch_arrays", "cleared_arrays", "batch_result"]
 
 
 def _rows3(value: npt.ArrayLike, what: str) -> np.ndarray:
@@ -33,13 +34,24 @@ def _rows3(value: npt.ArrayLike, what: str) -> np.ndarray:
     return arr
 
 
-def target_rows(positions: npt.ArrayLike, directions: npt.ArrayLike | None) -> np.ndarray:
-    """The kernels' (N, 6) target rows [p*, ẑ*] (ẑ* normalized, zeros without directions),
-    every row checked (rows numbered from 0 in errors)."""
+def target_rows(positions: npt.ArrayLike, directions: npt.ArrayLike | None, orientations: npt.ArrayLike | None = None) -> np.ndarray:
+    """The kernels' (N, TARGET_WIDTH) target rows [p*, ẑ*, x̂*] (ẑ* normalized, x̂* the x axis
+    of an orientation; zeros where not given), every row checked (rows numbered from 0 in errors)."""
     pos = _rows3(positions, "positions")
     n_targets = pos.shape[0]
-    targets = np.zeros((n_targets, 6))
+    targets = np.zeros((n_targets, TARGET_WIDTH))
     targets[:, :3] = pos
+    if orientations is not None:
+        rot = rotation_rows(orientations, n_targets)
+        if directions is not None:
+            given = target_rows(pos, directions)[:, 3:6]
+            angle = np.arctan2(np.linalg.norm(np.cross(given, rot[:, :, 2]), axis=1), np.einsum("ij,ij->i", given, rot[:, :, 2]))
+            off = angle > DIRECTION_TOL
+            if off.any():
+                raise InputError(f"directions row {int(np.argmax(off))}: disagrees with the orientation's z axis by {angle[int(np.argmax(off))]:.3g} rad")
+        targets[:, 3:6] = rot[:, :, 2]
+        targets[:, 6:9] = rot[:, :, 0]
+        return targets
     if directions is not None:
         dirs = _rows3(directions, "directions")
         if dirs.shape[0] != n_targets:
@@ -49,8 +61,15 @@ def target_rows(positions: npt.ArrayLike, directions: npt.ArrayLike | None) -> n
         zero = ~(norms > 1e-12)
         if zero.any():
             raise InputError(f"directions row {int(np.argmax(zero))}: must be non-zero")
-        targets[:, 3:] = dirs / norms[:, None]
+        targets[:, 3:6] = dirs / norms[:, None]
     return targets
+
+
+def target_kind(directions: Any, orientations: Any) -> int:
+    """The TargetKind value of a batch's targets."""
+    if orientations is not None:
+        return TargetKind.POSE.value
+    return TargetKind.POSITION.value if directions is None else TargetKind.DIRECTION.value
 
 
 def solve_batch(
@@ -66,6 +85,7 @@ def solve_batch(
     obstacles: Scene | Sequence[Obstacle] | None = None,
     margin: float = 0.0,
     seeds: int = DEFAULT_SEEDS,
+    orientations: npt.ArrayLike | None = None,
 ) -> BatchResult:
     """Solve N targets in one call, in parallel over all cores (numba threads), or over the
     workers of a Dask cluster.
@@ -75,6 +95,9 @@ def solve_batch(
         positions: (N, 3) target tip positions, robot units.
         directions: (N, 3) target tip directions (normalized here), or ``None``
             for position-only targets.
+        orientations: (N, 3, 3) rotation matrices or (N, 4) quaternions (w, x, y, z) of
+            full-pose targets (as ``solve``'s ``orientation``; ``directions``, if given too,
+            must agree with them). Method ``"fabrikc"`` only.
         initial: One start configuration for every target (default: as for
             :func:`~fabrikc.solve`, fitted to each target).
         tol, max_iter, method: As for :func:`~fabrikc.solve`.
@@ -92,11 +115,16 @@ def solve_batch(
     """
     arrays = arrays_of(robot)
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
-    targets = target_rows(positions, directions)
+    if orientations is not None and method != "fabrikc":
+        raise InputError(f"orientation targets are solved by method 'fabrikc' only, got {method!r}")
+    if orientations is not None and obstacles is not None:
+        raise InputError("orientation targets among obstacles are not supported yet")
+    targets = target_rows(positions, directions, orientations)
     n_targets = targets.shape[0]
-    has_dir = directions is not None
+    kind = target_kind(directions, orientations)
+    has_dir = kind != TargetKind.POSITION.value
     init = initial_array(robot, initial)
-    params = pack_params(has_dir, tol, max_iter, code, initial is None)
+    params = pack_params(kind, tol, max_iter, code, initial is None)
     if client is not None:
         from ._cluster import is_client, solve_rows_on
 
@@ -108,14 +136,14 @@ def solve_batch(
         info = np.empty((n_targets, N_INFO))
         if n_targets:
             with compile_notice("batch solver"):
-                solve_many(arrays.blob, targets, init, params, cfg, info, False)
+                solve_many(arrays.blob, targets, init[None], params, cfg, info, False)
     if obstacles is None:
-        return batch_result(robot, cfg, info, tol, method, has_dir)
+        return batch_result(robot, cfg, info, tol, method, has_dir, kind == TargetKind.POSE.value)
     from ._avoid import clear_batch
 
     options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method}
     clear = clear_batch(robot, targets, has_dir, cfg, info, tol, (obstacles, margin, seeds), options)
-    return BatchResult(robot=robot, method=method, has_direction=has_dir, **cleared_arrays(cfg, info, tol, clear, margin))
+    return BatchResult(robot=robot, method=method, has_direction=has_dir, has_orientation=False, **cleared_arrays(cfg, info, tol, clear, margin))
 
 
 def batch_arrays(cfg: np.ndarray, info: np.ndarray, tol: float) -> dict[str, np.ndarray]:
@@ -123,9 +151,12 @@ def batch_arrays(cfg: np.ndarray, info: np.ndarray, tol: float) -> dict[str, np.
     infos (N, N_INFO), read-only."""
     pos_err = info[:, Info.POS_ERR].copy()
     dir_err = info[:, Info.DIR_ERR].copy()
+    ori_err = info[:, Info.ORI_ERR].copy()
     limits = info[:, Info.LIMITS_OK] != 0.0
     arrays = {
-        "converged": is_converged(pos_err, dir_err, limits, tol),
+        "converged": is_converged(pos_err, dir_err, limits, tol, ori_err),
+        "orientation_error": ori_err,
+        "tip_x_axes": info[:, Info.TIP_X : Info.TIP_X + 3].copy(),
         "iterations": info[:, Info.ITER].astype(np.int64),
         "position_error": pos_err,
         "direction_error": dir_err,
@@ -154,6 +185,8 @@ def cleared_arrays(cfg: np.ndarray, info: np.ndarray, tol: float, clear: np.ndar
     return fields
 
 
-def batch_result(robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, method: str, has_direction: bool) -> BatchResult:
+def batch_result(robot: Robot, cfg: np.ndarray, info: np.ndarray, tol: float, method: str, has_direction: bool,
+                 has_orientation: bool = False) -> BatchResult:
     """The BatchResult of the kernels' configurations (N, n, 3) and infos (N, N_INFO)."""
-    return BatchResult(robot=robot, method=method, has_direction=has_direction, **batch_arrays(cfg, info, tol))
+    return BatchResult(robot=robot, method=method, has_direction=has_direction, has_orientation=has_orientation,
+                       **batch_arrays(cfg, info, tol))

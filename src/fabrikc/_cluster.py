@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ._core.layout import N_INFO
+from ._core.layout import N_INFO, TARGET_WIDTH
 
 __all__ = ["CHUNK_ROWS", "solve_rows_on", "iter_rows_on", "warm_workers"]
 
@@ -43,7 +43,7 @@ def _solve_chunk(blob: np.ndarray, targets: np.ndarray, start: np.ndarray, param
         threads = numba.get_num_threads()
         numba.set_num_threads(1)
         try:
-            solve_many(blob, targets, start, params, cfg, info, chained)
+            solve_many(blob, targets, start[None], params, cfg, info, chained)
         finally:
             numba.set_num_threads(threads)
     return cfg, info
@@ -51,7 +51,7 @@ def _solve_chunk(blob: np.ndarray, targets: np.ndarray, start: np.ndarray, param
 
 def _warm(blob: np.ndarray, start: np.ndarray, params: np.ndarray) -> bool:
     """Load (or compile) the kernels on a worker before the first chunk."""
-    target = np.zeros((1, 6))
+    target = np.zeros((1, TARGET_WIDTH))
     target[0, 2] = 1.0
     _solve_chunk(blob, target, start, params, False)
     return True
@@ -83,7 +83,7 @@ def iter_rows_on(client: Any, blob: np.ndarray, chunks: Iterable[np.ndarray], st
 
 def solve_rows_on(client: Any, blob: np.ndarray, targets: np.ndarray, start: np.ndarray, params: np.ndarray,
                   chunk_rows: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(configurations (N, n, 3), infos (N, N_INFO)) of target rows (N, 6) solved on the cluster,
+    """(configurations (N, n, 3), infos (N, N_INFO)) of target rows (N, TARGET_WIDTH) solved on the cluster,
     in chunks of ``chunk_rows`` (default :data:`CHUNK_ROWS`)."""
     chunk_rows = CHUNK_ROWS if chunk_rows is None else chunk_rows
     warm_workers(client, blob, start, params)

@@ -44,8 +44,8 @@ def solved_on_cluster(address: str, robot: Robot, targets: ValidatedTargets, opt
     initial = options["initial"]
     start = initial_array(robot, initial)
     with connect(address) as client:
-        has_dir = targets.has_directions
-        params = pack_params(has_dir, tol, max_iter, code, initial is None)
+        has_dir = targets.has_directions or targets.has_orientations
+        params = pack_params(2 if targets.has_orientations else int(has_dir), tol, max_iter, code, initial is None)
         warm_workers(client, arrays.blob, start, params)
 
         def solved() -> Iterator[Solved]:
@@ -54,9 +54,9 @@ def solved_on_cluster(address: str, robot: Robot, targets: ValidatedTargets, opt
             def rows() -> Iterator[Any]:
                 for chunk in targets.chunks(OUTPUT_CHUNK):
                     meta.append(chunk)
-                    yield target_rows(chunk.positions, chunk.directions)
+                    yield target_rows(chunk.positions, chunk.directions, chunk.orientations)
 
             for k, (cfg, info) in enumerate(iter_rows_on(client, arrays.blob, rows(), start, params)):
-                yield meta[k], batch_result(robot, cfg, info, tol, method, has_dir), ()
+                yield meta[k], batch_result(robot, cfg, info, tol, method, has_dir, targets.has_orientations), ()
 
         yield solved()

@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import sys
 from collections import Counter
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, BinaryIO, TextIO
 
 import numpy as np
 
 from ._batch import solve_batch
+from ._orientation import quaternion_of
 from ._errors import InputError
 from ._actuation import actuation
 from ._cluster_cli import connect, solved_on_cluster
@@ -27,68 +25,15 @@ from ._results import BatchResult
 from ._stream import OUTPUT_CHUNK, Progress, solved_locally, stream_rows
 from ._solver import forward, solve
 from ._targets import TargetChunk, ValidatedTargets, validated_targets
+from ._cli_common import all_options_unused, every_solution, in_degrees, output, robot_and_start, solution_json, writable
+from ._plot_commands import plot
 from .cli import EXIT_NOT_CONVERGED, EXIT_OK, UsageError
 
 __all__ = ["COMMANDS", "solve_cmd", "track", "fk", "plot", "workspace_cmd", "view", "bench"]
 
 
-@contextmanager
-def _output(out: TextIO, path: str | None) -> Iterator[BinaryIO]:
-    """Where the output goes, as bytes: standard output, or the file ``--out`` names."""
-    if path is None:
-        out.flush()
-        yield out.buffer if hasattr(out, "buffer") else _TextBytes(out)  # type: ignore[misc]
-        return
-    try:
-        handle = open(path, "wb")
-    except OSError as exc:
-        raise InputError(f"cannot write: {exc.strerror or exc}", source=path, location="--out") from None
-    with handle:
-        yield handle
-
-
-class _TextBytes:
-    """Bytes written to a text stream (a stand-in standard output without a buffer)."""
-
-    def __init__(self, text: TextIO) -> None:
-        self.text = text
-
-    def write(self, data: bytes) -> int:
-        return self.text.write(data.decode())
-
-    def flush(self) -> None:
-        self.text.flush()
-
-
-def _robot_and_start(args: argparse.Namespace) -> tuple[Robot, Any]:
-    if args.robot == "-" and getattr(args, "initial", None) == "-":
-        raise UsageError(f"fabrikc {args.command}: only one file can be read from standard input")
-    robot = load_robot(args.robot)
-    initial = load_configuration(robot, args.initial) if getattr(args, "initial", None) else None
-    return robot, initial
-
-
-def _in_degrees(obj: dict[str, Any]) -> dict[str, Any]:
-    """A solution object with its angles in degrees (``--degrees``)."""
-    obj["angle_units"] = "deg"
-    if obj.get("direction_error") is not None:
-        obj["direction_error"] = math.degrees(obj["direction_error"])
-    for item in obj["configuration"]:
-        if "theta" in item:
-            item["theta"] = math.degrees(item["theta"])
-            item["delta"] = math.degrees(item["delta"])
-    return obj
-
-
-def _solution(result: Any, history: bool, degrees: bool) -> dict[str, Any]:
-    obj: dict[str, Any] = result.to_dict()
-    if history and result.history is not None:
-        obj["history"] = result.history.tolist()
-    return _in_degrees(obj) if degrees else obj
-
-
 def solve_cmd(args: argparse.Namespace, out: TextIO) -> int:
-    robot, initial = _robot_and_start(args)
+    robot, initial = robot_and_start(args)
     options = {"initial": initial, "tol": args.tol, "max_iter": args.max_iter, "method": args.method}
     if args.scene is not None:
         if "-" in (args.robot, args.initial, args.targets) and args.scene == "-":
@@ -97,26 +42,41 @@ def solve_cmd(args: argparse.Namespace, out: TextIO) -> int:
     elif args.margin != 0.0:
         raise UsageError("fabrikc solve: --margin goes with --scene")
     if args.targets is not None:
+        all_options_unused(args, "solve")
         if args.scene is not None and (args.format != "jsonl" or args.scheduler is not None):
             raise UsageError("fabrikc solve: --scene with --targets is solved here, row by row, in JSON Lines (--format jsonl)")
-        if args.direction is not None:
-            raise UsageError("fabrikc solve: --direction goes with --target; a CSV carries its own directions")
+        if args.direction is not None or args.orientation is not None:
+            raise UsageError("fabrikc solve: --direction and --orientation go with --target; a CSV carries its own")
         if args.history and args.format != "jsonl":
             raise UsageError("fabrikc solve: --history is written in JSON Lines (--format jsonl)")
         if args.targets == "-" and "-" in (args.robot, args.initial):
             raise UsageError("fabrikc solve: only one file can be read from standard input")
         if args.scheduler is not None and args.history:
             raise UsageError("fabrikc solve: --history comes from the one-target solver, not from a cluster")
-        with validated_targets(args.targets) as targets, _output(out, args.out) as sink:
+        with validated_targets(args.targets) as targets, output(out, args.out) as sink:
             return _solve_file(robot, targets, args.targets, options, args, sink)
     if args.format != "jsonl":
         raise UsageError("fabrikc solve: --format csv goes with --targets (one target prints one JSON object)")
     if args.scheduler is not None:
         raise UsageError("fabrikc solve: --scheduler goes with --targets (one target is solved here)")
-    result = solve(robot, args.target, args.direction, history=args.history, **options)
-    with _output(out, args.out) as sink:
-        sink.write(dumps(_solution(result, args.history, args.degrees)))
+    if args.all:
+        return _solve_all_cmd(args, robot, options, out)
+    all_options_unused(args, "solve")
+    result = solve(robot, args.target, args.direction, history=args.history, orientation=args.orientation, **options)
+    with output(out, args.out) as sink:
+        sink.write(dumps(solution_json(result, args.history, args.degrees)))
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+
+
+def _solve_all_cmd(args: argparse.Namespace, robot: Robot, options: dict[str, Any], out: TextIO) -> int:
+    """``fabrikc solve --all``: {"count", "continuous", "solutions": [...]} (exit 1 when none)."""
+    sols = every_solution(args, robot, options, "solve")
+    obj = sols.to_dict()
+    if args.degrees:
+        obj["solutions"] = [in_degrees(o) for o in obj["solutions"]]
+    with output(out, args.out) as sink:
+        sink.write(dumps(obj))
+    return EXIT_OK if len(sols) else EXIT_NOT_CONVERGED
 
 
 def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dict[str, Any], args: argparse.Namespace, sink: BinaryIO) -> int:
@@ -128,8 +88,9 @@ def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dic
         for chunk in targets.chunks(OUTPUT_CHUNK):
             for i in range(chunk.positions.shape[0]):
                 d = None if chunk.directions is None else chunk.directions[i]
-                result = solve(robot, chunk.positions[i], d, history=args.history, **options)
-                sink.write(dumps({**_solution(result, args.history, args.degrees), "row": chunk.first_row + i}))
+                q = None if chunk.orientations is None else chunk.orientations[i]
+                result = solve(robot, chunk.positions[i], d, history=args.history, orientation=q, **options)
+                sink.write(dumps({**solution_json(result, args.history, args.degrees), "row": chunk.first_row + i}))
                 converged += result.converged
                 reasons.update([result.reason] if result.reason else [])
         sys.stderr.write(summary_line(targets.rows, converged, dict(reasons)) + "\n")
@@ -141,7 +102,7 @@ def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dic
         return EXIT_OK
 
     def solve_chunk(chunk: TargetChunk) -> tuple[BatchResult, Extra]:
-        return solve_batch(robot, chunk.positions, chunk.directions, **options), ()
+        return solve_batch(robot, chunk.positions, chunk.directions, orientations=chunk.orientations, **options), ()
 
     stream_rows(robot, targets, name, args.format, args.degrees, sink, solved_locally(targets, solve_chunk))
     return EXIT_OK
@@ -149,7 +110,7 @@ def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dic
 
 def track(args: argparse.Namespace, out: TextIO) -> int:
     """``fabrikc track``: a path's waypoints in order, each from the previous solution."""
-    robot, initial = _robot_and_start(args)
+    robot, initial = robot_and_start(args)
     if args.path == "-" and "-" in (args.robot, args.initial):
         raise UsageError("fabrikc track: only one file can be read from standard input")
     options = {"tol": args.tol, "max_iter": args.max_iter, "method": args.method, "max_step": args.max_step}
@@ -157,14 +118,14 @@ def track(args: argparse.Namespace, out: TextIO) -> int:
     start: list[Any] = [initial]  # the last converged solution, carried from chunk to chunk
 
     def solve_chunk(chunk: TargetChunk) -> tuple[BatchResult, Extra]:
-        res = solve_path(robot, chunk.positions, chunk.directions, initial=start[0], **options)
+        res = solve_path(robot, chunk.positions, chunk.directions, initial=start[0], orientations=chunk.orientations, **options)
         done = np.flatnonzero(res.converged)
         if done.size:
             start[0] = res.configurations[done[-1]]
         extra = [("step", res.step), ("jump", res.jump)]
         return res, extra + ([("tendon_step", res.tendon_step)] if res.tendon_step is not None else [])
 
-    with validated_targets(args.path) as targets, _output(out, args.out) as sink:
+    with validated_targets(args.path) as targets, output(out, args.out) as sink:
         stream_rows(robot, targets, args.path, args.format, args.degrees, sink, solved_locally(targets, solve_chunk), names)
     return EXIT_OK
 
@@ -184,7 +145,8 @@ def fk(args: argparse.Namespace, out: TextIO) -> int:
         "violations": violations,
         "units": robot.units,
         "configuration": config.to_list(),
-        "tip": {"position": tip[:3, 3].tolist(), "direction": tip[:3, 2].tolist(), "rotation": tip[:3, :3].tolist()},
+        "tip": {"position": tip[:3, 3].tolist(), "direction": tip[:3, 2].tolist(), "rotation": tip[:3, :3].tolist(),
+                "quaternion": quaternion_of(tip[:3, :3])},
         "frames": [
             {"segment": i, "type": seg.type.value, "position": f[:3, 3].tolist(), "rotation": f[:3, :3].tolist()}
             for i, (seg, f) in enumerate(zip(robot.segments, frames[1:]))
@@ -192,106 +154,7 @@ def fk(args: argparse.Namespace, out: TextIO) -> int:
     }
     if robot.has_tendons:
         obj["actuation"] = actuation(robot, config).per_segment()
-    with _output(out, None) as sink:
-        sink.write(dumps(obj))
-    return EXIT_OK
-
-
-def _writable(path: str) -> None:
-    folder = Path(path).resolve().parent
-    if not folder.is_dir():
-        raise InputError(f"no such folder: {folder}", source=path, location="--out")
-
-
-def _plot_among(args: argparse.Namespace, robot: Robot, options: dict[str, Any], ext: str, out: TextIO) -> int:
-    """``fabrikc plot --scene``: the solution among the obstacles, in a picture."""
-    from . import plotting
-
-    if args.target is None:
-        raise UsageError("fabrikc plot: --scene goes with --target (one solution among the obstacles)")
-    if ext not in (".png", ".svg", ".html"):
-        raise UsageError(f"fabrikc plot: --scene draws .png, .svg or .html, got {Path(args.out).name!r}")
-    if "-" in (args.robot, args.initial) and args.scene == "-":
-        raise UsageError("fabrikc plot: only one file can be read from standard input")
-    scene = load_scene(args.scene)
-    _writable(args.out)
-    result = solve(robot, args.target, args.direction, obstacles=scene, margin=args.margin, **options)
-    if ext == ".html":
-        plotting.write_html(robot, [result.configuration], args.out, targets=[(args.target, args.direction)],
-                            title=plotting.result_title(robot, result), scene=scene, margin=args.margin)
-    else:
-        plotting.plot_among(robot, result, args.target, args.direction, scene, args.out, margin=args.margin)
-    obj = {**result.to_dict(), "out": args.out}
-    with _output(out, None) as sink:
-        sink.write(dumps(obj))
-    return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
-
-
-def plot(args: argparse.Namespace, out: TextIO) -> int:
-    from . import plotting
-    from ._trace import trace
-
-    robot, initial = _robot_and_start(args)
-    ext = Path(args.out).suffix.lower()
-    options = {"initial": initial, "tol": args.tol, "max_iter": args.max_iter, "method": args.method}
-    if args.path is not None:
-        return _plot_path(args, robot, initial, ext, out)
-    if args.scene is not None:
-        return _plot_among(args, robot, options, ext, out)
-    if args.targets is not None:
-        if args.direction is not None:
-            raise UsageError("fabrikc plot: --direction goes with --target; a CSV carries its own directions")
-        if ext not in (".png", ".svg", ".html"):
-            raise UsageError(f"fabrikc plot: --targets draws .png, .svg or .html, got {Path(args.out).name!r}")
-        _writable(args.out)
-        results, targets = [], []
-        with validated_targets(args.targets) as valid:
-            for chunk in valid.chunks():
-                for i in range(chunk.positions.shape[0]):
-                    d = None if chunk.directions is None else chunk.directions[i]
-                    results.append(solve(robot, chunk.positions[i], d, **options))
-                    targets.append((chunk.positions[i], d))
-        plotting.plot_many(robot, results, targets, args.out)
-        obj: dict[str, Any] = {"out": args.out, "targets": len(results), "converged": sum(r.converged for r in results), "units": robot.units}
-    else:
-        if ext not in (".png", ".svg", ".gif", ".html"):
-            raise UsageError(f"fabrikc plot: --out must end in .png, .svg, .gif or .html, got {Path(args.out).name!r}")
-        _writable(args.out)
-        rec = trace(robot, args.target, args.direction, **options)
-        if ext == ".gif":
-            plotting.animate_phases(rec, args.out)
-        elif ext == ".html":
-            plotting.write_html(robot, [rec.result.configuration], args.out, targets=[(rec.target_position, rec.target_direction)],
-                                title=plotting.result_title(robot, rec.result))
-        else:
-            plotting.plot_solution(rec, args.out)
-        obj = {**rec.result.to_dict(), "out": args.out}
-    with _output(out, None) as sink:
-        sink.write(dumps(obj))
-    return EXIT_OK if args.targets is not None or obj["converged"] else EXIT_NOT_CONVERGED
-
-
-def _plot_path(args: argparse.Namespace, robot: Robot, initial: Any, ext: str, out: TextIO) -> int:
-    """``plot --path``: the path followed waypoint by waypoint, played as a .gif or an .html."""
-    from . import plotting
-
-    if args.direction is not None:
-        raise UsageError("fabrikc plot: --direction goes with --target; a path CSV carries its own directions")
-    if ext not in (".gif", ".html"):
-        raise UsageError(f"fabrikc plot: --path plays a .gif or an .html, got {Path(args.out).name!r}")
-    _writable(args.out)
-    with validated_targets(args.path) as valid:
-        chunks = list(valid.chunks(max(valid.rows, 1)))
-    if not chunks:
-        raise InputError("a header and no rows: nothing to play", source=args.path)
-    chunk = chunks[0]
-    res = solve_path(robot, chunk.positions, chunk.directions, initial=initial, tol=args.tol, max_iter=args.max_iter, method=args.method)
-    if ext == ".gif":
-        plotting.animate_path(res, chunk.positions, args.out)
-    else:
-        plotting.write_path_html(res, chunk.positions, args.out)
-    obj = {"out": args.out, "waypoints": len(res), "converged": int(res.converged.sum()), "jumps": int(res.jump.sum()), "units": robot.units}
-    with _output(out, None) as sink:
+    with output(out, None) as sink:
         sink.write(dumps(obj))
     return EXIT_OK
 
@@ -302,11 +165,11 @@ def workspace_cmd(args: argparse.Namespace, out: TextIO) -> int:
 
     if Path(args.out).suffix.lower() != ".npz":
         raise UsageError(f"fabrikc workspace: --out must end in .npz, got {Path(args.out).name!r}")
-    _writable(args.out)
+    writable(args.out)
     if args.plot is not None:
         if Path(args.plot).suffix.lower() not in (".png", ".svg", ".html"):
             raise UsageError(f"fabrikc workspace: --plot must end in .png, .svg or .html, got {Path(args.plot).name!r}")
-        _writable(args.plot)
+        writable(args.plot)
     robot = load_robot(args.robot)
     if args.robot == "-" and args.scene == "-":
         raise UsageError("fabrikc workspace: only one file can be read from standard input")
@@ -334,7 +197,7 @@ def workspace_cmd(args: argparse.Namespace, out: TextIO) -> int:
     obj = {"out": args.out, "plot": args.plot, "shape": list(wmap.shape), "voxel": wmap.voxel, "units": robot.units,
            "reachable_voxels": int(wmap.reachable.sum()), "directions": int(wmap.directions.shape[0]),
            "mean_dexterity": float(wmap.dexterity[wmap.reachable].mean()) if wmap.reachable.any() else 0.0}
-    with _output(out, None) as sink:
+    with output(out, None) as sink:
         sink.write(dumps(obj))
     return EXIT_OK
 

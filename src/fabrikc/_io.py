@@ -127,7 +127,7 @@ def _tendons(item: Any, where: str, source: str | None) -> Tendons:
 _FORMS = "a list of segment objects, a list of [theta, delta, length] rows, or an object holding a 'configuration'"
 
 #: The keys of a solution object (``fabrikc solve``'s JSON), whose configuration a file may hold.
-SOLUTION_KEYS = ("converged", "reason", "iterations", "position_error", "direction_error", "within_limits", "restarts",
+SOLUTION_KEYS = ("converged", "reason", "iterations", "position_error", "direction_error", "orientation_error", "within_limits", "restarts",
                  "method", "units", "angle_units", "configuration", "tip", "history", "row", "violations", "frames",
                  "actuation", "step", "jump", "tendon_step", "clearance")
 

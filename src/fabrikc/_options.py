@@ -18,6 +18,8 @@ from ._errors import InputError
 __all__ = [
     "Method",
     "METHODS",
+    "Rank",
+    "RANKS",
     "DEFAULT_TOL",
     "DEFAULT_MAX_ITER",
     "DIRECTION_TOL",
@@ -35,6 +37,10 @@ Method = Literal["fabrikc", "paper", "jacobian", "dls"]
 
 #: The method names, in the order of :data:`Method`.
 METHODS: tuple[str, ...] = get_args(Method)
+
+#: How ``solve_all`` ranks its solutions: nearest the start first, or least bending (Σθ²) first.
+Rank = Literal["start", "least_bend"]
+RANKS: tuple[str, ...] = get_args(Rank)
 
 _CODE = {name: int(MethodCode[name.upper()]) for name in METHODS}
 
@@ -72,8 +78,9 @@ def check_options(tol: Any, max_iter: Any, method: Any, default: float) -> Solve
     return float(tol), int(max_iter), method, code
 
 
-def is_converged(position_error: Any, direction_error: Any, within_limits: Any, tol: float) -> Any:
+def is_converged(position_error: Any, direction_error: Any, within_limits: Any, tol: float, orientation_error: Any = 0.0) -> Any:
     """The one convergence rule, for one solution (floats and a bool) or many (arrays):
     the tip within ``tol`` of the target, its direction within :data:`DIRECTION_TOL`
-    (0 when the target has none), and every θ and length inside its limits."""
-    return (position_error <= tol) & (direction_error <= DIRECTION_TOL) & within_limits
+    (0 when the target has none), with a full pose the angle of R_tipᵀ R* within it too
+    (0 otherwise), and every θ and length inside its limits."""
+    return (position_error <= tol) & (direction_error <= DIRECTION_TOL) & (orientation_error <= DIRECTION_TOL) & within_limits

@@ -18,6 +18,7 @@ import orjson
 from ._actuation import actuation, tendon_columns
 from ._errors import FabrikcError
 from ._model import Robot, SegmentType
+from ._orientation import quaternions_of
 from ._core.layout import UNREACHABLE_REASONS
 from ._results import BatchResult
 
@@ -88,7 +89,8 @@ def csv_header(robot: Robot, degrees: bool, extra: Sequence[str] = ()) -> bytes:
     """The CSV header: named columns, angles in radians (or ``_deg``: degrees); then the
     tendon length changes and feeds of a robot with tendons, then ``extra``."""
     unit = "_deg" if degrees else ""
-    cols = ["row", "iterations", "restarts", "converged", "reason", "within_limits", "position_error", f"direction_error{unit}"]
+    cols = ["row", "iterations", "restarts", "converged", "reason", "within_limits", "position_error", f"direction_error{unit}",
+            f"orientation_error{unit}"]
     for i in range(robot.n_segments):
         cols += [f"theta_{i}{unit}", f"delta_{i}{unit}", f"length_{i}"]
     if robot.has_tendons:
@@ -116,19 +118,25 @@ def _bool_text(values: np.ndarray) -> list[bytes]:
 
 def csv_chunk(batch: BatchResult, first_row: int, degrees: bool, extra: Extra = ()) -> bytes:
     """The CSV rows of a batch chunk, numbered from ``first_row``; an empty direction_error
-    for targets without a direction; the columns of :func:`csv_header`."""
+    for targets without a direction, and orientation_error without an orientation; the
+    columns of :func:`csv_header`."""
     theta, delta, dir_err = _angles(batch, degrees)
     n = batch.configurations.shape[1]
     cfg = np.stack([theta, delta, batch.configurations[:, :, 2]], axis=2).reshape(len(batch), 3 * n)
     ints = _lines(np.column_stack([np.arange(first_row, first_row + len(batch)), batch.iterations, batch.restarts]))
     conv, within, reasons = _flags(batch)
-    if batch.has_direction:
-        nums = _lines(np.column_stack([batch.position_error, dir_err, cfg]))
+    if batch.has_orientation:
+        ori = batch.orientation_error * (180.0 / math.pi if degrees else 1.0)
+        nums = _lines(np.column_stack([batch.position_error, dir_err, ori, cfg]))
         lines = [b",".join(cells) for cells in zip(ints, conv, reasons, within, nums)]
+    elif batch.has_direction:
+        errs = _lines(np.column_stack([batch.position_error, dir_err]))
+        rest = _lines(cfg)
+        lines = [b",".join(cells) for cells in zip(ints, conv, reasons, within, errs, [b""] * len(batch), rest)]
     else:
         errs = _lines(batch.position_error[:, None])
         rest = _lines(cfg)
-        lines = [b",".join(cells) for cells in zip(ints, conv, reasons, within, errs, [b""] * len(batch), rest)]
+        lines = [b",".join(cells) for cells in zip(ints, conv, reasons, within, errs, [b""] * len(batch), [b""] * len(batch), rest)]
     more = _extra_cells(batch, extra)
     if more is not None:
         lines = [a + b"," + b for a, b in zip(lines, more)]
@@ -139,14 +147,15 @@ def _jsonl_template(robot: Robot, method: str, degrees: bool) -> list[bytes]:
     """The constant pieces of a JSON Lines row: each is followed by one of its values (the
     row's closing brace comes last)."""
     pieces = [b'{"converged":', b',"reason":', b',"iterations":', b',"position_error":', b',"direction_error":',
-              b',"within_limits":', b',"restarts":']
+              b',"orientation_error":', b',"within_limits":', b',"restarts":']
     unit = b'"deg"' if degrees else b'"rad"'
     opening = b',"method":"' + method.encode() + b'","units":"' + robot.units.encode() + b'","angle_units":' + unit + b',"configuration":['
     for i, seg in enumerate(robot.segments):
         pieces.append((opening if i == 0 else b"},") + b'{"type":"' + seg.type.value.encode() + b'","length":')
         if seg.type is SegmentType.CONTINUUM:
             pieces += [b',"theta":', b',"delta":']
-    pieces += [b'}],"tip":{"position":[', b",", b",", b'],"direction":[', b",", b",", b"]}", b',"row":']
+    pieces += [b'}],"tip":{"position":[', b",", b",", b'],"direction":[', b",", b",", b'],"quaternion":[', b",", b",", b",", b"]}",
+               b',"row":']
     return pieces
 
 
@@ -179,12 +188,14 @@ def jsonl_chunk(batch: BatchResult, first_row: int, degrees: bool, extra: Extra 
     robot with tendons, ``extra`` and the ``row``)."""
     robot = batch.robot
     theta, delta, dir_err = _angles(batch, degrees)
-    cols = [batch.position_error, dir_err]
+    ori = batch.orientation_error * (180.0 / math.pi if degrees else 1.0)
+    cols = [batch.position_error, dir_err, ori]
     for i, seg in enumerate(robot.segments):
         cols.append(batch.configurations[:, i, 2])
         if seg.type is SegmentType.CONTINUUM:
             cols += [theta[:, i], delta[:, i]]
-    nums = _lines(np.column_stack(cols + [batch.tip_positions, batch.tip_directions]))
+    quats = quaternions_of(batch.tip_x_axes, batch.tip_directions)
+    nums = _lines(np.column_stack(cols + [batch.tip_positions, batch.tip_directions, quats]))
     ints = _lines(np.column_stack([batch.iterations, batch.restarts, np.arange(first_row, first_row + len(batch))]))
     pieces = _jsonl_template(robot, batch.method, degrees)
     conv, within, reasons = _flags(batch)
@@ -198,7 +209,9 @@ def jsonl_chunk(batch: BatchResult, first_row: int, degrees: bool, extra: Extra 
         num = nums[k].split(b",")
         if not batch.has_direction:
             num[1] = b"null"
-        parts[1::2] = [conv[k], reasons[k], its, num[0], num[1], within[k], rst, *num[2:], more[k], row]
+        if not batch.has_orientation:
+            num[2] = b"null"
+        parts[1::2] = [conv[k], reasons[k], its, num[0], num[1], num[2], within[k], rst, *num[3:], more[k], row]
         out.append(b"".join(parts) + b"}")
     return b"\n".join(out) + b"\n" if out else b""
 

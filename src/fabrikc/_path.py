@@ -17,11 +17,11 @@ import numpy as np
 import numpy.typing as npt
 
 from ._actuation import actuation
-from ._batch import batch_arrays, cleared_arrays, target_rows
+from ._batch import batch_arrays, cleared_arrays, target_kind, target_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import solve_many
-from ._core.layout import N_INFO, pack_params
+from ._core.layout import N_INFO, TargetKind, pack_params
 from ._errors import InputError
 from ._model import Robot, SegmentType
 from ._options import DEFAULT_MAX_ITER, Method, check_options
@@ -30,7 +30,7 @@ from ._scene import Obstacle, Scene
 from ._avoid import DEFAULT_SEEDS
 from ._solver import initial_array
 
-__all__ = ["PathResult", "solve_path", "step_sizes", "DEFAULT_MAX_STEP"]
+__all__ = ["bend_coordinates", "PathResult", "solve_path", "step_sizes", "DEFAULT_MAX_STEP"]
 
 #: A waypoint whose solution moved by more than this (a tenth of every range) is a jump.
 DEFAULT_MAX_STEP = 0.1
@@ -62,18 +62,24 @@ def _scales(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     return bend, length
 
 
+def bend_coordinates(robot: Robot, cfgs: npt.ArrayLike) -> np.ndarray:
+    """Configurations (..., n, 3) in bend-vector coordinates normalized by the ranges (..., 3n):
+    per segment θ cos δ / max_bend, θ sin δ / max_bend (0 for straight segments) and the length
+    / its range (0 for fixed lengths). Smooth through the straight shape: δ's wrap-around and its
+    arbitrary value at θ = 0 do not move a point."""
+    c = np.asarray(cfgs, dtype=float)
+    bend, length = _scales(robot)
+    u = c[..., 0] * np.cos(c[..., 1]) * bend
+    v = c[..., 0] * np.sin(c[..., 1]) * bend
+    return np.concatenate([u, v, c[..., 2] * length], axis=-1)
+
+
 def step_sizes(robot: Robot, before: npt.ArrayLike, after: npt.ArrayLike) -> np.ndarray:
     """L∞ change from configurations ``before`` to ``after`` ((..., n, 3) each) in bend-vector
-    coordinates normalized by the ranges: 1 is a whole bending limit or a whole length range.
-    The bend vector θ (cos δ, sin δ) is smooth through the straight shape, so neither δ's
-    wrap-around nor its arbitrary value at θ = 0 counts as a change."""
-    a = np.asarray(before, dtype=float)
-    b = np.asarray(after, dtype=float)
-    bend, length = _scales(robot)
-    du = b[..., 0] * np.cos(b[..., 1]) - a[..., 0] * np.cos(a[..., 1])
-    dv = b[..., 0] * np.sin(b[..., 1]) - a[..., 0] * np.sin(a[..., 1])
-    dl = (b[..., 2] - a[..., 2]) * length
-    step: np.ndarray = np.maximum(np.maximum(np.abs(du * bend), np.abs(dv * bend)), np.abs(dl)).max(axis=-1)
+    coordinates normalized by the ranges (:func:`bend_coordinates`): 1 is a whole bending limit
+    or a whole length range. The bend vector θ (cos δ, sin δ) is smooth through the straight
+    shape, so neither δ's wrap-around nor its arbitrary value at θ = 0 counts as a change."""
+    step: np.ndarray = np.abs(bend_coordinates(robot, after) - bend_coordinates(robot, before)).max(axis=-1)
     return step
 
 
@@ -90,6 +96,7 @@ def solve_path(
     obstacles: Scene | Sequence[Obstacle] | None = None,
     margin: float = 0.0,
     seeds: int = DEFAULT_SEEDS,
+    orientations: npt.ArrayLike | None = None,
 ) -> PathResult:
     """Solve the waypoints of a path in order, each from the last converged solution before it.
 
@@ -97,6 +104,8 @@ def solve_path(
         robot: The robot.
         positions: (N, 3) waypoint tip positions, robot units.
         directions: (N, 3) tip directions, or ``None`` for position-only waypoints.
+        orientations: (N, 3, 3) rotation matrices or (N, 4) quaternions (w, x, y, z) of
+            full-pose waypoints (as :func:`~fabrikc.solve_batch`'s; method ``"fabrikc"``).
         initial: The robot's configuration before the first waypoint (default: the first
             waypoint is solved from the default start, as by :func:`~fabrikc.solve`).
         max_step: The largest :func:`step_sizes` change that is not a jump (default
@@ -113,7 +122,10 @@ def solve_path(
     limit = DEFAULT_MAX_STEP if max_step is None else float(max_step)
     if not limit > 0.0 or not np.isfinite(limit):
         raise InputError(f"max_step must be a positive number, got {max_step!r}", location="max_step")
-    targets = target_rows(positions, directions)
+    if orientations is not None and (method != "fabrikc" or obstacles is not None):
+        raise InputError("orientation waypoints are solved by method 'fabrikc' without obstacles only")
+    targets = target_rows(positions, directions, orientations)
+    kind = target_kind(directions, orientations)
     start = initial_array(robot, initial)
     n = targets.shape[0]
     cfg = np.empty((n, robot.n_segments, 3))
@@ -124,7 +136,7 @@ def solve_path(
     else:
         if n:
             with compile_notice("batch solver"):
-                solve_many(arrays.blob, targets, start, pack_params(directions is not None, tol, max_iter, code, initial is None), cfg, info, True)
+                solve_many(arrays.blob, targets, start[None], pack_params(kind, tol, max_iter, code, initial is None), cfg, info, True)
         fields = batch_arrays(cfg, info, tol)
     before = _previous(cfg, fields["converged"], start, initial is not None)
     step = step_sizes(robot, before, cfg)
@@ -135,8 +147,8 @@ def solve_path(
     jump = step > limit
     for arr in (step, jump):
         arr.setflags(write=False)
-    return PathResult(robot=robot, method=method, has_direction=directions is not None, step=step, jump=jump, max_step=limit,
-                      tendon_step=tendon_step, **fields)
+    return PathResult(robot=robot, method=method, has_direction=kind != TargetKind.POSITION.value, step=step, jump=jump, max_step=limit,
+                      tendon_step=tendon_step, has_orientation=kind == TargetKind.POSE.value, **fields)
 
 
 def _among(robot: Robot, targets: np.ndarray, has_dir: bool, initial: Any, among: tuple[Any, float, int], options: dict[str, Any],
@@ -149,7 +161,7 @@ def _among(robot: Robot, targets: np.ndarray, has_dir: bool, initial: Any, among
     clear = np.empty((targets.shape[0], 4))
     start = initial
     for k in range(targets.shape[0]):
-        z = targets[k, 3:] if has_dir else None
+        z = targets[k, 3:6] if has_dir else None
         r = solve(robot, targets[k, :3], z, initial=start, obstacles=obstacles, margin=margin, seeds=seeds, **options)
         info[k] = r._out[:N_INFO]
         cfg[k] = r.configuration.as_array()

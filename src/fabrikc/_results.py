@@ -13,6 +13,7 @@ from ._core.layout import UNREACHABLE_REASONS, Info, Unreachable, output_configu
 from ._errors import FabrikcError
 from ._model import Configuration, Robot
 from ._options import is_converged
+from ._orientation import frame_of, quaternion_of
 
 __all__ = ["ForwardResult", "SolveResult", "BatchResult", "UnreachableTarget", "solution_object", "reason_of"]
 
@@ -56,15 +57,20 @@ def solution_object(
     tip_position: np.ndarray,
     tip_direction: np.ndarray,
     reason: str | None,
+    orientation_error: float | None = None,
+    tip_x: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The CLI's JSON solution object (one place for its fields, single and batch).
-    ``direction_error`` is None (JSON null) for a target without a direction."""
+    ``direction_error`` is None (JSON null) for a target without a direction, and
+    ``orientation_error`` for one without an orientation; ``tip_x``: the tip frame's x axis,
+    for the tip's quaternion."""
     obj: dict[str, Any] = {
         "converged": bool(converged),
         "reason": reason,
         "iterations": int(iterations),
         "position_error": float(position_error),
         "direction_error": None if direction_error is None else float(direction_error),
+        "orientation_error": None if orientation_error is None else float(orientation_error),
         "within_limits": bool(within_limits),
         "restarts": int(restarts),
         "method": method,
@@ -73,6 +79,8 @@ def solution_object(
         "configuration": configuration.to_list(),
         "tip": {"position": tip_position.tolist(), "direction": tip_direction.tolist()},
     }
+    if tip_x is not None:
+        obj["tip"]["quaternion"] = quaternion_of(frame_of(tip_x, tip_direction))
     if configuration.robot.has_tendons:
         obj["actuation"] = actuation(configuration.robot, configuration).per_segment()
     return obj
@@ -116,9 +124,10 @@ class SolveResult:
             when requested (``history=True``), else ``None``.
     """
 
-    __slots__ = ("_robot", "_out", "_tol", "_method", "_has_history", "_has_dir")
+    __slots__ = ("_robot", "_out", "_tol", "_method", "_has_history", "_has_dir", "_has_pose")
 
-    def __init__(self, robot: Robot, out: np.ndarray, tol: float, method: str, has_history: bool, has_dir: bool = True) -> None:
+    def __init__(self, robot: Robot, out: np.ndarray, tol: float, method: str, has_history: bool, has_dir: bool = True,
+                 has_pose: bool = False) -> None:
         # out: a solve's output array as the kernel wrote it (layout.split_output)
         out.setflags(write=False)
         self._robot = robot
@@ -127,11 +136,12 @@ class SolveResult:
         self._method = method
         self._has_history = has_history
         self._has_dir = has_dir
+        self._has_pose = has_pose
 
     @property
     def converged(self) -> bool:
         out = self._out
-        return bool(is_converged(out[Info.POS_ERR], out[Info.DIR_ERR], out[Info.LIMITS_OK] != 0.0, self._tol))
+        return bool(is_converged(out[Info.POS_ERR], out[Info.DIR_ERR], out[Info.LIMITS_OK] != 0.0, self._tol, out[Info.ORI_ERR]))
 
     @property
     def reason(self) -> str | None:
@@ -155,6 +165,16 @@ class SolveResult:
     @property
     def direction_error(self) -> float:
         return float(self._out[Info.DIR_ERR])
+
+    @property
+    def orientation_error(self) -> float | None:
+        """The angle of R_tipᵀ R* (rad) for a full-pose target (``orientation=``), else None."""
+        return float(self._out[Info.ORI_ERR]) if self._has_pose else None
+
+    @property
+    def tip_orientation(self) -> np.ndarray:
+        """The tip frame's rotation (3, 3): its axes in world coordinates, as columns."""
+        return frame_of(self._out[Info.TIP_X : Info.TIP_X + 3], self.tip_direction)
 
     @property
     def within_limits(self) -> bool:
@@ -204,6 +224,7 @@ class SolveResult:
         return solution_object(
             self.converged, self.iterations, self.position_error, self.direction_error if self._has_dir else None,
             self.within_limits, self.restarts, self._method, self.configuration, self.tip_position, self.tip_direction, self.reason,
+            self.orientation_error, self._out[Info.TIP_X : Info.TIP_X + 3],
         )
 
 
@@ -220,6 +241,8 @@ class BatchResult:
         restarts: (N,) int.
         configurations: (N, n, 3) float, rows ``[theta, delta, length]`` per segment.
         tip_positions, tip_directions: (N, 3) float.
+        orientation_error: (N,) float, radians: the angle of R_tipᵀ R* (0 without orientations).
+        tip_x_axes: (N, 3) float, the tip frames' x axes (:attr:`tip_orientations`: whole frames).
         clearance: (N, 4) float rows [distance, segment, s, obstacle] of the body's least
             clearance (``solve_batch(..., obstacles=)``), else None.
         in_collision: (N,) bool: the target met, the body not clear (``obstacles=``), else None.
@@ -240,8 +263,20 @@ class BatchResult:
     method: str
     unreachable: np.ndarray  # (N,) layout.Unreachable codes
     has_direction: bool
+    orientation_error: np.ndarray
+    tip_x_axes: np.ndarray
+    has_orientation: bool = False
     clearance: np.ndarray | None = None
     in_collision: np.ndarray | None = None
+
+    @property
+    def tip_orientations(self) -> np.ndarray:
+        """(N, 3, 3) the tip frames' rotations (axes as columns)."""
+        R = np.empty((len(self), 3, 3))
+        R[:, :, 0] = self.tip_x_axes
+        R[:, :, 1] = np.cross(self.tip_directions, self.tip_x_axes)
+        R[:, :, 2] = self.tip_directions
+        return R
 
     def __len__(self) -> int:
         return int(self.converged.shape[0])
@@ -279,7 +314,7 @@ class BatchResult:
         obj = solution_object(
             self.converged[i], self.iterations[i], self.position_error[i], self.direction_error[i] if self.has_direction else None,
             self.within_limits[i], self.restarts[i], self.method, self.configuration(i), self.tip_positions[i], self.tip_directions[i],
-            self.reason(i),
+            self.reason(i), self.orientation_error[i] if self.has_orientation else None, self.tip_x_axes[i],
         )
         if self.clearance is not None:
             d, seg, s, ob = self.clearance[i]

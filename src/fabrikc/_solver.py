@@ -18,10 +18,11 @@ from ._core.layout import Fault, fault_message
 from ._errors import InputError
 from ._model import Configuration, Robot
 from ._options import DEFAULT_MAX_ITER, Method, check_options
+from ._orientation import agreed_direction, rotation_of
 from ._results import ForwardResult, SolveResult, UnreachableTarget
 from ._scene import Obstacle, Scene
 
-__all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "raise_input_fault"]
+__all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "pose_floats", "raise_input_fault"]
 
 
 def _read3(value: Any, what: str) -> tuple[float, float, float]:
@@ -59,6 +60,18 @@ def target_floats(position: npt.ArrayLike, direction: npt.ArrayLike | None) -> t
     else:
         zx, zy, zz = _read3(direction, "target direction")
     return x, y, z, zx, zy, zz
+
+
+def pose_floats(position: npt.ArrayLike, direction: npt.ArrayLike | None, orientation: npt.ArrayLike, method: str) -> tuple[float, ...]:
+    """A full-pose target as nine floats [p*, ẑ*, x̂*] (the orientation checked, and the
+    direction against it when given)."""
+    if method != "fabrikc":
+        raise InputError(f"orientation targets are solved by method 'fabrikc' only, got {method!r}")
+    r00, _r01, r02, r10, _r11, r12, r20, _r21, r22 = rotation_of(orientation)
+    if direction is not None:
+        agreed_direction(direction, (r02, r12, r22))
+    x, y, z, _zx, _zy, _zz = target_floats(position, None)
+    return x, y, z, r02, r12, r22, r00, r10, r20
 
 
 def raise_input_fault(code: int, target: Sequence[float]) -> None:
@@ -133,6 +146,7 @@ def solve(
     margin: float = 0.0,
     seeds: int = DEFAULT_SEEDS,
     prefer: Prefer = "start",
+    orientation: npt.ArrayLike | None = None,
 ) -> SolveResult:
     """Solve the inverse kinematics for a tip position and pointing direction.
 
@@ -141,6 +155,11 @@ def solve(
         position: Target tip position p*, shape (3,), robot units (world frame).
         direction: Target tip direction ẑ*, shape (3,), normalized here; ``None``
             leaves the tip direction free (position-only target).
+        orientation: Target tip frame R* (a full pose): a 3×3 rotation matrix (the tip
+            frame's axes in world coordinates, as columns) or a unit quaternion (w, x, y, z),
+            scalar first. ``converged`` then also requires the angle of R_tipᵀ R* to be
+            ≤ 1e-6 rad (``orientation_error``). A ``direction`` given too must be its z axis.
+            Method ``"fabrikc"`` only.
         initial: Start configuration (the robot's current pose; a previous
             :class:`SolveResult` stands for its configuration). Default: straight,
             its variable lengths (feeds, extensible segments) at one common fraction
@@ -179,22 +198,27 @@ def solve(
         return cleared
     arrays = arrays_of(robot)
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
-    x, y, z, zx, zy, zz = target = target_floats(position, direction)
+    if orientation is None:
+        x, y, z, zx, zy, zz = target = target_floats(position, direction)
+        xx = xy = xz = 0.0
+        kind = 0 if direction is None else 1
+    else:
+        x, y, z, zx, zy, zz, xx, xy, xz = target = pose_floats(position, direction, orientation, method)
+        kind = 2
     init = arrays.straight if initial is None else initial_array(robot, initial, check_finite=False)
     out = np.empty(arrays.out_size + (max_iter + 1 if history else 0))
-    has_dir = 0 if direction is None else 1
     default = 1 if initial is None else 0
     kernel = SOLVE_PACKED[code]
     if kernel.overloads:
-        fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, code, default)
+        fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
     else:  # the first call in this process: numba loads the cached machine code, or compiles it
         with compile_notice("solver"):
-            fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, has_dir, tol, max_iter, code, default)
+            fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
     if fault:
         if fault == Fault.START_NOT_FINITE:
             as_configuration(robot, initial)  # raises, as for any configuration that is not finite
         raise_input_fault(fault, target)
-    result = SolveResult(robot, out, tol, method, history, has_dir == 1)
+    result = SolveResult(robot, out, tol, method, history, kind != 0, kind == 2)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)
     return result

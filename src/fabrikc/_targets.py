@@ -1,6 +1,7 @@
 """Target files (CSV): one target per row, read in chunks with bounded memory.
 
-Headers: ``x,y,z`` (position only) or ``x,y,z,dx,dy,dz`` (with the tip direction). A chunk
+Headers: ``x,y,z`` (position only), ``x,y,z,dx,dy,dz`` (with the tip direction) or
+``x,y,z,qw,qx,qy,qz`` (a full pose: the tip frame's quaternion, scalar first). A chunk
 of plain numbers is parsed as one JSON array by orjson (3-4x faster than numpy's loadtxt,
 which took a fifth of ``solve --targets``), anything else (blank lines, ``+1``, ``.5``) by
 loadtxt, and a chunk with a bad cell is read again row by row to name the row and the column. Rows are numbered from 1, the header and blank lines not counted. ``-`` reads
@@ -37,13 +38,15 @@ class TargetHeader:
 
     POSE = ("x", "y", "z", "dx", "dy", "dz")
     POSITION = ("x", "y", "z")
-    ALL = (POSE, POSITION)
+    ORIENTED = ("x", "y", "z", "qw", "qx", "qy", "qz")
+    ALL = (POSE, POSITION, ORIENTED)
 
 
 class TargetChunk(NamedTuple):
     positions: np.ndarray  # (k, 3)
     directions: np.ndarray | None  # (k, 3), or None for position-only targets
     first_row: int  # the row number of positions[0]
+    orientations: np.ndarray | None = None  # (k, 4) quaternions (w, x, y, z) of full poses, or None
 
 
 def _header(first: list[str] | None, source: str) -> tuple[str, ...]:
@@ -52,13 +55,13 @@ def _header(first: list[str] | None, source: str) -> tuple[str, ...]:
     header = tuple(c.strip().lower() for c in first)
     if header in TargetHeader.ALL:
         return header
-    known = TargetHeader.POSE
+    known = TargetHeader.POSE + TargetHeader.ORIENTED[3:]
     for col in header:
         if col not in known:
             near = difflib.get_close_matches(col, known, n=1, cutoff=0.5)
             if near:
                 raise InputError(f"unknown column {col!r} (did you mean {near[0]}?)", source=source, location="header")
-    raise InputError(f"header must be x,y,z,dx,dy,dz or x,y,z, got {','.join(first)}", source=source, location="header")
+    raise InputError(f"header must be x,y,z,dx,dy,dz or x,y,z or x,y,z,qw,qx,qy,qz, got {','.join(first)}", source=source, location="header")
 
 
 def _parse_row(row: list[str], header: tuple[str, ...], rowno: int, source: str) -> list[float]:
@@ -76,6 +79,8 @@ def _parse_row(row: list[str], header: tuple[str, ...], rowno: int, source: str)
         values.append(v)
     if len(header) == 6 and not math.sqrt(values[3] ** 2 + values[4] ** 2 + values[5] ** 2) > 1e-12:
         raise InputError("direction (dx, dy, dz) is zero", source=source, location=f"row {rowno}")
+    if len(header) == 7 and not math.sqrt(sum(v * v for v in values[3:])) > 1e-12:
+        raise InputError("quaternion (qw, qx, qy, qz) is zero", source=source, location=f"row {rowno}")
     return values
 
 
@@ -105,7 +110,7 @@ def _fast(lines: list[bytes], width: int) -> np.ndarray | None:
             return None
     if arr.shape[1] != width or not np.isfinite(arr).all():
         return None
-    if width == 6 and not (np.einsum("ij,ij->i", arr[:, 3:], arr[:, 3:]) > 1e-24).all():
+    if width in (6, 7) and not (np.einsum("ij,ij->i", arr[:, 3:], arr[:, 3:]) > 1e-24).all():
         return None
     return arr
 
@@ -113,6 +118,12 @@ def _fast(lines: list[bytes], width: int) -> np.ndarray | None:
 def _slow(lines: list[bytes], header: tuple[str, ...], first_row: int, source: str) -> np.ndarray:
     rows = [r for r in csv.reader(line.decode("utf-8") for line in lines) if r and any(c.strip() for c in r)]
     return np.array([_parse_row(r, header, first_row + i, source) for i, r in enumerate(rows)], dtype=float).reshape(-1, len(header))
+
+
+def _chunk(arr: np.ndarray, first_row: int) -> TargetChunk:
+    """The chunk of a (k, width) array of a header's columns."""
+    width = arr.shape[1]
+    return TargetChunk(arr[:, :3], arr[:, 3:6] if width == 6 else None, first_row, arr[:, 3:7] if width == 7 else None)
 
 
 @contextlib.contextmanager
@@ -149,7 +160,7 @@ def iter_target_chunks(path: str | os.PathLike[str], chunk_rows: int = CHUNK_ROW
                 if arr is None:
                     arr = _slow(lines, header, row, source)
                 if arr.shape[0]:  # (a chunk of blank lines has none)
-                    yield TargetChunk(arr[:, :3], arr[:, 3:6] if len(header) == 6 else None, row)
+                    yield _chunk(arr, row)
                 row += arr.shape[0]
         except (csv.Error, UnicodeDecodeError) as exc:
             raise InputError(f"unreadable CSV: {exc}", source=source) from None
@@ -169,13 +180,18 @@ class ValidatedTargets:
         """Whether the targets carry directions (the header x,y,z,dx,dy,dz)."""
         return self._width == 6
 
+    @property
+    def has_orientations(self) -> bool:
+        """Whether the targets are full poses (the header x,y,z,qw,qx,qy,qz)."""
+        return self._width == 7
+
     def chunks(self, chunk_rows: int = CHUNK_ROWS) -> Iterator[TargetChunk]:
         """The targets in chunks of ``chunk_rows``, rows numbered from 1."""
         self._spool.seek(0)
         for first in range(0, self.rows, chunk_rows):
             k = min(chunk_rows, self.rows - first)
             arr = np.fromfile(self._spool, dtype=np.float64, count=k * self._width).reshape(k, self._width)
-            yield TargetChunk(arr[:, :3], arr[:, 3:] if self._width == 6 else None, first + 1)
+            yield _chunk(arr, first + 1)
 
 
 @contextlib.contextmanager
@@ -184,7 +200,7 @@ def validated_targets(path: str | os.PathLike[str]) -> Iterator[ValidatedTargets
     rows, width = 0, 6
     with tempfile.TemporaryFile() as spool:
         for chunk in iter_target_chunks(path):
-            arr = chunk.positions if chunk.directions is None else np.hstack([chunk.positions, chunk.directions])
+            arr = np.hstack([chunk.positions, *(a for a in (chunk.directions, chunk.orientations) if a is not None)])
             width = arr.shape[1]
             spool.write(np.ascontiguousarray(arr).tobytes())
             rows += arr.shape[0]

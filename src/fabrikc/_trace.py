@@ -16,7 +16,7 @@ from ._errors import InputError
 from ._model import Configuration, Robot
 from ._options import Method, check_options
 from ._results import SolveResult
-from ._solver import initial_array, raise_input_fault, target_floats
+from ._solver import initial_array, pose_floats, raise_input_fault, target_floats
 
 __all__ = ["ChainSnapshot", "Trace", "trace"]
 
@@ -118,6 +118,7 @@ def trace(
     tol: float | None = None,
     max_iter: int = 200,
     method: Method = "fabrikc",
+    orientation: npt.ArrayLike | None = None,
 ) -> Trace:
     """Solve like :func:`solve` and record the joint chain after every reaching phase.
 
@@ -129,8 +130,13 @@ def trace(
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
     if method not in ("fabrikc", "paper"):
         raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
-    values = np.array(target_floats(position, direction))
-    params = pack_params(direction is not None, tol, max_iter, code, initial is None)
+    if orientation is None:
+        values = np.array([*target_floats(position, direction), 0.0, 0.0, 0.0])
+        kind = 0 if direction is None else 1
+    else:
+        values = np.array(pose_floats(position, direction, orientation, method))
+        kind = 2
+    params = pack_params(kind, tol, max_iter, code, initial is None)
     init = initial_array(robot, initial)
     rows = np.zeros((2 * max_iter + 1, trace_width(arrays.m)))
     hist = np.empty(max_iter + 1)
@@ -140,13 +146,13 @@ def trace(
     if info[Info.ITER] < 0:
         raise_input_fault(int(info[Info.ITER]), values.tolist())
     n_hist = int(info[Info.NHIST])
-    result = SolveResult(robot, np.concatenate((info, cfg.reshape(-1), hist[:n_hist])), tol, method, True, direction is not None)
+    result = SolveResult(robot, np.concatenate((info, cfg.reshape(-1), hist[:n_hist])), tol, method, True, kind != 0, kind == 2)
     snapshots = []
     for r in range(int(info[Info.NTRACE])):
         joints, directions, links, lengths, gaps = split_snapshot(rows[r], arrays.m)
         phase: Phase = "start" if r == 0 else ("forward" if r % 2 == 1 else "backward")
         snapshots.append(ChainSnapshot(phase, (r + 1) // 2, joints, directions, links, lengths, gaps))
-    target_dir = values[3:6] / np.linalg.norm(values[3:6]) if direction is not None else None
+    target_dir = values[3:6] / np.linalg.norm(values[3:6]) if kind != 0 else None
     step_cfgs = steps[:n_hist]
     step_cfgs.setflags(write=False)
     return Trace(robot, result, tuple(snapshots), values[0:3].copy(), target_dir, step_cfgs)

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import NoReturn, TextIO
 
 from ._errors import FabrikcError
-from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, METHODS
+from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, METHODS, RANKS
 
 __all__ = ["build_parser", "main", "EXIT_OK", "EXIT_NOT_CONVERGED", "EXIT_BAD_INPUT"]
 
@@ -79,6 +79,8 @@ def _add_target_options(p: argparse.ArgumentParser, targets_help: str, methods: 
         group.add_argument("--path", metavar="FILE.csv", help=path_help)
     if targets_help:
         p.add_argument("--direction", nargs=3, type=_finite_float, metavar=("DX", "DY", "DZ"), help="tip direction (omit: free)")
+        p.add_argument("--orientation", nargs=4, type=_finite_float, metavar=("QW", "QX", "QY", "QZ"),
+                       help="tip frame as a quaternion, scalar first (a full pose; method fabrikc)")
     p.add_argument("--initial", metavar="CONFIG.json",
                    help="start configuration (default: straight, its variable lengths fitted to the target's distance)")
     p.add_argument("--tol", type=_positive_float, default=None,
@@ -90,6 +92,13 @@ def _add_target_options(p: argparse.ArgumentParser, targets_help: str, methods: 
 def _add_scene_options(p: argparse.ArgumentParser, scene_help: str) -> None:
     p.add_argument("--scene", metavar="SCENE.toml", help=scene_help + " (- reads standard input)")
     p.add_argument("--margin", type=_finite_float, default=0.0, help="with --scene: the clearance required, robot units (default 0)")
+
+
+def _add_all_options(p: argparse.ArgumentParser, all_help: str) -> None:
+    p.add_argument("--all", action="store_true", help=all_help)
+    p.add_argument("--max-solutions", type=_positive_int, default=32, help="with --all: at most this many solutions (default 32)")
+    p.add_argument("--rank", choices=RANKS, default="start",
+                   help="with --all: nearest the start (--initial, default straight) first, or least bending first")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -108,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--degrees", action="store_true", help="angles (theta, delta, direction error) in degrees")
     p_solve.add_argument("--scheduler", metavar="ADDRESS", help="with --targets: solve on this Dask scheduler's workers (the dask extra)")
     _add_scene_options(p_solve, "obstacles: a solution must keep the body clear of them (JSON adds clearance)")
+    _add_all_options(p_solve, "with --target: every solution (JSON: count, continuous, solutions)")
 
     p_track = sub.add_parser("track", help="follow a path: every waypoint from the previous solution; prints JSON Lines (or CSV)")
     _add_target_options(p_track, "", METHODS, "waypoints, CSV with header x,y,z,dx,dy,dz or x,y,z (- reads standard input)")
@@ -122,6 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "a path followed waypoint by waypoint, played (.gif or .html)")
     p_plot.add_argument("--out", required=True, metavar="FILE", help="output: .png, .svg, .gif or .html")
     _add_scene_options(p_plot, "with --target: solve among these obstacles and draw them (.png, .svg or .html)")
+    _add_all_options(p_plot, "with --target: every solution, drawn overlaid (.png, .svg or .html)")
 
     p_fk = sub.add_parser("fk", help="forward kinematics of a configuration, with its limits checked; prints JSON")
     p_fk.add_argument("robot", help="robot file (TOML; - reads standard input)")

@@ -16,39 +16,31 @@ from numba import prange
 
 Array = np.ndarray  # the entries' annotations, for type checkers (numba types its arguments itself)
 
-from ._jit import entry_kernel, inlined_kernel, kernel, parallel_kernel
+from ._jit import entry_kernel, inlined_kernel, kernel, leaf_kernel, parallel_kernel
 from .baselines import baseline_space, solve_baseline
 from .geometry import forward_frames
 from .chain import angles_from_chain, cfg_from_params, topology
 from .constraints import limits_of
-from .layout import DIRECTION_TOL, N_INFO, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, MethodCode, Param, read_blob, read_params, read_snapshot, write_info
+from .layout import DIRECTION_TOL, N_INFO, TARGET_WIDTH, TargetKind, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, MethodCode, Param, read_blob, read_params, read_snapshot, write_info
 from .paper import paper_space, solve_paper
 from .problem import Outputs, Problem, Records, problem_of, scaled_norm
 from .strategy import fabrikc_space, solve_fabrikc
 from .target import target_of
+from .vec3 import dot
 
 __all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target"]
 
 
 @kernel
-def verify(table, base, cfg, target, has_dir, info):
-    """Fill info's POS_ERR, DIR_ERR, LIMITS_OK and TIP from the forward kinematics of cfg."""
+def verify(table, base, cfg, target, kind, info):
+    """Fill info's POS_ERR, DIR_ERR, ORI_ERR, LIMITS_OK, TIP, TIP_DIR and TIP_X from the forward
+    kinematics of cfg, for a target row (TARGET_WIDTH,) of the TargetKind value ``kind``."""
     frames = forward_frames(table, base, cfg)
     n = table.shape[0]
     tip = frames[n]
     info[Info.POS_ERR] = scaled_norm((tip[0, 3] - target[0], tip[1, 3] - target[1], tip[2, 3] - target[2]))  # finite for huge targets
-    if has_dir:
-        zx = target[3]
-        zy = target[4]
-        zz = target[5]
-        zn = math.sqrt(zx * zx + zy * zy + zz * zz)
-        cx = tip[1, 2] * zz - tip[2, 2] * zy
-        cy = tip[2, 2] * zx - tip[0, 2] * zz
-        cz = tip[0, 2] * zy - tip[1, 2] * zx
-        dot = tip[0, 2] * zx + tip[1, 2] * zy + tip[2, 2] * zz
-        info[Info.DIR_ERR] = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz) / zn, dot / zn)
-    else:
-        info[Info.DIR_ERR] = 0.0
+    info[Info.DIR_ERR] = _direction_error(tip, target) if kind != TargetKind.POSITION.value else 0.0
+    info[Info.ORI_ERR] = _rotation_angle(tip, target) if kind == TargetKind.POSE.value else 0.0
     ok = True
     for i in range(n):
         ln = cfg[i, 2]
@@ -60,6 +52,38 @@ def verify(table, base, cfg, target, has_dir, info):
     for r in range(3):
         info[Info.TIP + r] = tip[r, 3]
         info[Info.TIP_DIR + r] = tip[r, 2]
+        info[Info.TIP_X + r] = tip[r, 0]
+
+
+@leaf_kernel
+def _direction_error(tip, target):
+    """The angle (rad) between the tip's z axis and the target direction target[3:6]."""
+    zx = target[3]
+    zy = target[4]
+    zz = target[5]
+    zn = math.sqrt(zx * zx + zy * zy + zz * zz)
+    cx = tip[1, 2] * zz - tip[2, 2] * zy
+    cy = tip[2, 2] * zx - tip[0, 2] * zz
+    cz = tip[0, 2] * zy - tip[1, 2] * zx
+    dot = tip[0, 2] * zx + tip[1, 2] * zy + tip[2, 2] * zz
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz) / zn, dot / zn)
+
+
+@leaf_kernel
+def _rotation_angle(tip, target):
+    """The angle (rad) of M = R_tipᵀ R*, R* = [x̂*, ẑ* × x̂*, ẑ*] (target[6:9] = x̂*, target[3:6]
+    = ẑ*, orthonormal): atan2(|vee(M - Mᵀ)|/2, (tr M - 1)/2), accurate near 0 and near π."""
+    z = (target[3], target[4], target[5])
+    x = (target[6], target[7], target[8])
+    y = (z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0])
+    tx = (tip[0, 0], tip[1, 0], tip[2, 0])
+    ty = (tip[0, 1], tip[1, 1], tip[2, 1])
+    tz = (tip[0, 2], tip[1, 2], tip[2, 2])
+    sx = 0.5 * (dot(tz, y) - dot(ty, z))  # (M - Mᵀ)/2 with M[a, c] = (tip axis a)·(target axis c)
+    sy = 0.5 * (dot(tx, z) - dot(tz, x))
+    sz = 0.5 * (dot(ty, x) - dot(tx, y))
+    trace = dot(tx, x) + dot(ty, y) + dot(tz, z)
+    return math.atan2(math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (trace - 1.0))
 
 
 @kernel
@@ -90,17 +114,18 @@ def default_start(table, base, straight, target):
 
 
 @kernel
-def checked_target(values, has_dir, target):
-    """Copy values[:6] to target, the direction normalized; return a Fault code.
+def checked_target(values, kind, target):
+    """Copy a target row values[:TARGET_WIDTH] of the TargetKind value ``kind`` to target: the
+    direction normalized, the x axis of a pose made a unit vector normal to it; return a Fault.
 
     The input checks live here, not in Python, so that a call stays cheap.
     """
-    for i in range(6):
+    for i in range(TARGET_WIDTH):
         target[i] = values[i]
     for i in range(3):
         if not math.isfinite(target[i]):
             return Fault.POSITION_NOT_FINITE
-    if has_dir:
+    if kind != TargetKind.POSITION.value:
         for i in range(3, 6):
             if not math.isfinite(target[i]):
                 return Fault.DIRECTION_NOT_FINITE
@@ -109,11 +134,23 @@ def checked_target(values, has_dir, target):
             return Fault.DIRECTION_ZERO
         for i in range(3, 6):
             target[i] /= norm
+    if kind == TargetKind.POSE.value:
+        for i in range(6, 9):
+            if not math.isfinite(target[i]):
+                return Fault.ORIENTATION_NOT_FINITE
+        along = target[3] * target[6] + target[4] * target[7] + target[5] * target[8]
+        for i in range(3):
+            target[6 + i] -= along * target[3 + i]  # Gram–Schmidt: x̂* normal to ẑ*
+        norm = math.sqrt(target[6] ** 2 + target[7] ** 2 + target[8] ** 2)
+        if not norm > 1e-6:
+            return Fault.ORIENTATION_PARALLEL
+        for i in range(6, 9):
+            target[i] /= norm
     return Fault.NONE
 
 
 class Prepared(NamedTuple):
-    """A checked call: the problem, its start (a writable copy), target (6,) and info (N_INFO,)."""
+    """A checked call: the problem, its start (a writable copy), target (TARGET_WIDTH,) and info (N_INFO,)."""
 
     pb: Problem
     start: np.ndarray
@@ -123,18 +160,26 @@ class Prepared(NamedTuple):
 
 @inlined_kernel
 def _prepare(table, base, start, values, params, out, info):
-    """The problem of a checked target (6,): params (N_PARAMS,) read, the default start fitted."""
-    has_dir, default, opts = read_params(params)
+    """The problem of a checked target row (TARGET_WIDTH,): params (N_PARAMS,) read, the default start fitted."""
+    kind, default, opts = read_params(params)
     # A writable copy either way: one array type below, so one compiled version of each kernel.
     start = default_start(table, base, start, values) if default else start.copy()
-    return Prepared(problem_of(table, base, target_of(values, has_dir), opts, out), start, values, info)
+    return Prepared(problem_of(table, base, target_of(values, kind), opts, out), start, values, info)
 
 
 @inlined_kernel
 def _report(pr, kinfo):
     """The solver's counts and the independent check of its configuration into info."""
     write_info(pr.info, kinfo, pr.pb.unreachable)
-    verify(pr.pb.table, pr.pb.base, pr.pb.out.cfg, pr.target, pr.pb.tgt.has_dir, pr.info)
+    verify(pr.pb.table, pr.pb.base, pr.pb.out.cfg, pr.target, _kind_of(pr.pb.tgt), pr.info)
+
+
+@inlined_kernel
+def _kind_of(tgt):
+    """The TargetKind value of a Target."""
+    if tgt.has_roll:
+        return TargetKind.POSE.value
+    return TargetKind.DIRECTION.value if tgt.has_dir else TargetKind.POSITION.value
 
 
 @inlined_kernel
@@ -153,23 +198,23 @@ def _solve_any(pr):
 
 @inlined_kernel
 def _packed(blob, start, out, values, options):
-    """The per-call entries' checks: (fault value, Prepared). ``values``: the target's six
-    floats; ``options``: (has_dir, tol, max_iter, method, default) as the entries take them."""
+    """The per-call entries' checks: (fault value, Prepared). ``values``: the target's
+    TARGET_WIDTH floats; ``options``: (kind, tol, max_iter, method, default) as the entries take them."""
     base, table = read_blob(blob)
     n = table.shape[0]
     info = out[:N_INFO]
     for i in range(N_INFO):
         info[i] = 0.0
-    has_dir, tol, max_iter, method, default = options
+    kind, tol, max_iter, method, default = options
     params = np.empty(N_PARAMS)
-    params[Param.HAS_DIR] = has_dir
+    params[Param.HAS_DIR] = kind
     params[Param.TOL] = tol
     params[Param.MAX_ITER] = max_iter
     params[Param.METHOD] = method
     params[Param.SWITCH] = SWITCH_FRACTION
     params[Param.DEFAULT_START] = default
-    target = np.empty(6)
-    fault = checked_target(values, has_dir != 0, target)
+    target = np.empty(TARGET_WIDTH)
+    fault = checked_target(values, kind, target)
     for i in range(n):
         for c in range(3):
             if not math.isfinite(start[i, c]):
@@ -184,7 +229,8 @@ def _packed(blob, start, out, values, options):
 # parameters): a tuple of them costs 0.4 µs more per call from Python, an array more still.
 # Each returns nothing but a Fault code's value (an int: a returned IntEnum member costs
 # microseconds to box). blob: the robot blob (layout.pack_blob); start (n, 3); (x, y, z),
-# (zx, zy, zz): the target position and direction; has_dir, max_iter, method (MethodCode),
+# (zx, zy, zz), (xx, xy, xz): the target position, direction and x axis (the last two used as
+# the TargetKind ``kind`` says, zeros otherwise); kind, max_iter, method (MethodCode),
 # default (1: start is the straight start, see ``default_start``): ints; tol: float. out:
 # (layout.output_size(n, history)) receives [info | cfg (n, 3) | history], the history as far
 # as ``out`` has room.
@@ -193,9 +239,9 @@ def _packed(blob, start, out, values, options):
 @entry_kernel
 def solve_packed_fabrikc(
     blob: Array, start: Array, out: Array, x: float, y: float, z: float, zx: float, zy: float, zz: float,
-    has_dir: int, tol: float, max_iter: int, method: int, default: int,
+    xx: float, xy: float, xz: float, kind: int, tol: float, max_iter: int, method: int, default: int,
 ) -> int:
-    fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
+    fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz, xx, xy, xz), (kind, tol, max_iter, method, default))
     if fault == Fault.NONE.value:
         _report(pr, solve_fabrikc(pr.pb, fabrikc_space(pr.pb), pr.start))
     return fault
@@ -204,9 +250,9 @@ def solve_packed_fabrikc(
 @entry_kernel
 def solve_packed_paper(
     blob: Array, start: Array, out: Array, x: float, y: float, z: float, zx: float, zy: float, zz: float,
-    has_dir: int, tol: float, max_iter: int, method: int, default: int,
+    xx: float, xy: float, xz: float, kind: int, tol: float, max_iter: int, method: int, default: int,
 ) -> int:
-    fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
+    fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz, xx, xy, xz), (kind, tol, max_iter, method, default))
     if fault == Fault.NONE.value:
         _report(pr, solve_paper(pr.pb, paper_space(pr.pb), pr.start))
     return fault
@@ -215,9 +261,9 @@ def solve_packed_paper(
 @entry_kernel
 def solve_packed_baseline(
     blob: Array, start: Array, out: Array, x: float, y: float, z: float, zx: float, zy: float, zz: float,
-    has_dir: int, tol: float, max_iter: int, method: int, default: int,
+    xx: float, xy: float, xz: float, kind: int, tol: float, max_iter: int, method: int, default: int,
 ) -> int:
-    fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz), (has_dir, tol, max_iter, method, default))
+    fault, pr = _packed(blob, start, out, (x, y, z, zx, zy, zz, xx, xy, xz), (kind, tol, max_iter, method, default))
     if fault == Fault.NONE.value:
         _report(pr, solve_baseline(pr.pb, baseline_space(pr.pb.lim, pr.pb.tgt.has_dir), pr.start, Records(0, 0))[0])
     return fault
@@ -229,14 +275,14 @@ SOLVE_PACKED: tuple[Any, ...] = (solve_packed_paper, solve_packed_fabrikc, solve
 
 @entry_kernel
 def trace_one(blob: Array, values: Array, start: Array, params: Array, hist: Array, trace: Array, steps: Array) -> tuple[Array, Array]:
-    """Solve the target values (6,) by params (layout.pack_params), recording the joint chain
+    """Solve the target row values (TARGET_WIDTH,) by params (layout.pack_params), recording the joint chain
     after every phase into ``trace``, and the error and the configuration at the start and
     after every iteration into ``hist`` and ``steps``. Returns (cfg, info)."""
     base, table = read_blob(blob)
     cfg = np.zeros((table.shape[0], 3))
     info = np.zeros(N_INFO)
-    target = np.empty(6)
-    fault = checked_target(values, params[Param.HAS_DIR] != 0.0, target)
+    target = np.empty(TARGET_WIDTH)
+    fault = checked_target(values, int(params[Param.HAS_DIR]), target)
     if fault != Fault.NONE:
         info[Info.ITER] = fault.value
         return cfg, info
@@ -245,26 +291,28 @@ def trace_one(blob: Array, values: Array, start: Array, params: Array, hist: Arr
 
 
 @parallel_kernel
-def solve_many(blob: Array, targets: Array, start: Array, params: Array, cfg_out: Array, info_out: Array, chained: bool) -> None:
-    """Solve checked targets (N, 6) into cfg_out (N, n, 3), info_out (N, N_INFO): in parallel
-    over numba's threads, each from ``start``; or, ``chained``, in order, each from the last
-    converged solution before it (a path, as a control loop follows it: until one converges,
-    from ``start`` as params say). One kernel for both: each entry compiles the whole solver."""
+def solve_many(blob: Array, targets: Array, starts: Array, params: Array, cfg_out: Array, info_out: Array, chained: bool) -> None:
+    """Solve checked target rows (N, TARGET_WIDTH) into cfg_out (N, n, 3), info_out (N, N_INFO):
+    in parallel over numba's threads, row j from starts[j % S] (starts (S, n, 3): one start for
+    all, or a start per row, as ``solve_all`` gives them); or, ``chained``, in order, each from
+    the last converged solution before it (a path, as a control loop follows it: until one
+    converges, from starts[0] as params say). One kernel for both: each entry compiles the
+    whole solver."""
     base, table = read_blob(blob)
     hist = np.empty(0)
     trace = np.empty((0, 1))
     steps = np.empty((0, table.shape[0], 3))
     if not chained:
         for j in prange(targets.shape[0]):
-            _solve_row(table, base, targets[j], start, params, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
+            _solve_row(table, base, targets[j], starts[j % starts.shape[0]], params, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
         return
-    current = start.copy()
+    current = starts[0].copy()
     given = params.copy()
     tol = params[Param.TOL]
     for j in range(targets.shape[0]):
         _solve_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
         info = info_out[j]
-        if info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0:  # _options.is_converged
+        if info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.ORI_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0:  # _options.is_converged
             current[:, :] = cfg_out[j]
             given[Param.DEFAULT_START] = 0.0
 

@@ -6,6 +6,12 @@ inside. With a target direction the last continuum segment is not a variable: it
 θ, δ follow from ẑ* (as in the backward phase, eqs. 6–7), so the tip direction stays
 exact; a step that would bend it past its limit is re-aimed with that limit as a
 fourth row, pulled back onto the limit along its gradient, and halved only if that fails.
+
+With a full-pose target the roll ψ about ẑ* (``target.roll_error``) is one more row, after
+the position's, weighted by the robot's reach (a radian the size of the robot): the phases
+meet p* and ẑ*, and the finish turns the shape along its self-motion onto the roll. Steps
+are then accepted on |[p - p*, reach·ψ]|, and the attempt ends when both the position
+and the roll (ROLL_TOL) are met.
 """
 
 from __future__ import annotations
@@ -20,10 +26,12 @@ from .arrays import copy1, copy2
 from .chain import chain_from_params
 from .problem import note_step
 from .constraints import drop_outward, drop_outward_of, project
+from .layout import ROLL_TOL
 from .lsq import broyden_update, step_from
+from .target import roll_error
 from .varmodel import TipModel, VarModel, Vars, fd_jacobian, pack_vars, tip_of, tip_values, unpack_vars, variables
 
-__all__ = ["FinishSpace", "finish_space", "finish", "FINISH_WINDOW", "FINISH_RHO"]
+__all__ = ["FinishSpace", "finish_space", "finish", "goal_error", "last_row", "FINISH_WINDOW", "FINISH_RHO"]
 
 #: The last bend is steered to stay this far (rad) inside its limit when the limit is active.
 LAST_MARGIN = 1e-5
@@ -32,6 +40,9 @@ LAST_MARGIN = 1e-5
 #: tolerance does so in a few steps; one stuck in a local minimum on the limits would
 #: otherwise spend its whole step budget there).
 FINISH_WINDOW = 8
+#: The roll's row is ROLL_WEIGHT·reach·ψ (a length, beside the position's rows).
+ROLL_WEIGHT = 0.3
+ROLL_MU = 1e-2
 FINISH_RHO = 0.5
 
 
@@ -41,12 +52,12 @@ class FinishWork(NamedTuple):
     x: np.ndarray  # (nx,) the current point
     xt: np.ndarray  # (nx,) the trial point
     dx: np.ndarray  # (nx,) a step
-    f0: np.ndarray  # (4,) values at x: tip position, θ_last
-    r: np.ndarray  # (4,) residual at x: tip - p*, θ_last
-    r2: np.ndarray  # (4,) a trial's residual
-    jac: np.ndarray  # (4, nx) Jacobian of the values at x
-    use: np.ndarray  # (4, nx) the Jacobian a step is computed with (active set applied)
-    work: np.ndarray  # (max(4, nx), max(4, nx) + 1) the normal equations
+    f0: np.ndarray  # (5,) values at x: tip position, (ψ,) θ_last (row ``last_row``)
+    r: np.ndarray  # (5,) residual at x: tip - p*, (reach·ψ,) θ_last
+    r2: np.ndarray  # (5,) a trial's residual
+    jac: np.ndarray  # (5, nx) Jacobian of the values at x
+    use: np.ndarray  # (5, nx) the Jacobian a step is computed with (active set applied)
+    work: np.ndarray  # (max(5, nx), max(5, nx) + 1) the normal equations
 
 
 class FinishSpace(NamedTuple):
@@ -62,17 +73,33 @@ def finish_space(lim, has_dir):
     m = lim.bmax.shape[0]
     var = variables(m - 1 if has_dir and m > 0 else m, lim)  # a straight-only robot (m = 0) is never finished
     nx = var.nx
-    kw = max(4, nx)
+    kw = max(5, nx)
     vec = np.empty((3, nx))
-    rows = np.empty((3, 4))
-    jacs = np.empty((8, nx))
-    return FinishSpace(var, FinishWork(vec[0], vec[1], vec[2], rows[0], rows[1], rows[2], jacs[0:4], jacs[4:8], np.empty((kw, kw + 1))))
+    rows = np.empty((3, 5))
+    jacs = np.empty((10, nx))
+    return FinishSpace(var, FinishWork(vec[0], vec[1], vec[2], rows[0], rows[1], rows[2], jacs[0:5], jacs[5:10], np.empty((kw, kw + 1))))
+
+
+@inlined_kernel
+def last_row(tgt):
+    """The row of θ_last among the values (after the position's, and the roll's with a pose)."""
+    return 4 if tgt.has_roll else 3
+
+
+@leaf_kernel
+def goal_error(pos, psi, tgt, tol):
+    """The error a solve is judged by: the position error, or with a full pose
+    max(pos, |ψ|·tol/ROLL_TOL), which is ≤ tol exactly when both are met."""
+    if tgt.has_roll:
+        return max(pos, abs(psi) * tol / ROLL_TOL)
+    return pos
 
 
 @leaf_kernel
 def finish(fs, ch, pb, max_steps, R, rec):
-    """Damped Gauss–Newton on the tip position from the chain's (θ, δ, L, S) for the problem
-    ``pb``; returns (error, steps, records), every step recorded (``problem.note_step``).
+    """Damped Gauss–Newton on the tip position (and roll) from the chain's (θ, δ, L, S) for the
+    problem ``pb``; returns (error (:func:`goal_error`), steps, records), every step recorded
+    (``problem.note_step``).
 
     Steps are projected into the limits, with an active set; the Jacobian is by
     forward differences, refreshed by Broyden updates after accepted steps and measured
@@ -86,18 +113,26 @@ def finish(fs, ch, pb, max_steps, R, rec):
     fw = fs.fw
     pack_vars(var, ch, fw.x)
     project(pb.lim, var, fw.x)
-    model = TipModel(var, pb.base, tgt.z, ch.L, ch.S, R)
+    model = TipModel(var, pb.base, tgt.z, ch.L, ch.S, R, tgt.has_roll, tgt.x, tgt.y)
     tip_values(model, fw.x, fw.f0)
-    err = _residual(fw.f0, tgt, fw.r)
+    err = _residual(fw.f0, tgt, var.scale, fw.r)
     steps = 0
-    if tgt.has_dir and fw.f0[3] > pb.lim.bmax[m - 1] + 1e-12:
+    if tgt.has_dir and fw.f0[last_row(tgt)] > pb.lim.bmax[m - 1] + 1e-12:
         # ẑ* bends the last segment past its limit from here: no feasible start.
         return np.inf, 0, rec
     if var.nx > 0:
-        err, steps, rec = _gauss_newton(fs, model, pb, err, max_steps, rec, ch)
+        steps, rec = _gauss_newton(fs, model, pb, err, max_steps, rec, ch)
     unpack_vars(var, fw.x, ch)
     chain_from_params(pb.base, ch, tgt.has_dir, tgt.z, R)
-    return err, steps, rec
+    return _goal_at(fw, tgt, var.scale, pb.opts.tol), steps, rec
+
+
+@leaf_kernel
+def _goal_at(fw, tgt, scale, tol):
+    """The :func:`goal_error` of the residual at x."""
+    r = fw.r
+    pos = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    return goal_error(pos, r[3] / (ROLL_WEIGHT * scale) if tgt.has_roll else 0.0, tgt, tol)
 
 
 @inlined_kernel
@@ -110,47 +145,57 @@ def _note(fs, model, pb, err, rec, ch):
 
 
 @leaf_kernel
-def _residual(values, tgt, r):
-    """r = [tip - p*, θ_last] from the values [tip, θ_last]; returns |tip - p*|."""
+def _residual(values, tgt, scale, r):
+    """r = [tip - p*, θ_last] from the values [tip, θ_last], or with the roll [tip - p*,
+    scale·ψ, θ_last] from [tip, ψ, θ_last]; returns the merit |[tip - p*, scale·ψ]|."""
     r[0] = values[0] - tgt.p[0]
     r[1] = values[1] - tgt.p[1]
     r[2] = values[2] - tgt.p[2]
+    if tgt.has_roll:
+        r[3] = ROLL_WEIGHT * scale * values[3]
+        r[4] = values[4]
+        return math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3])
     r[3] = values[3]
     return math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
 
 
 @inlined_kernel
 def _gauss_newton(fs, model, pb, err, max_steps, rec, ch):
-    """The finish's iteration from a feasible x; returns (error, steps, records) of the best point (x)."""
+    """The finish's iteration from a feasible x (merit err); returns (steps, records), x the
+    best point and fw.r its residual."""
     fw = fs.fw
     lim = pb.lim
     tgt = pb.tgt
     last_max = lim.bmax[lim.bmax.shape[0] - 1]
-    mu = 1e-4
+    lr = last_row(tgt)
+    mu = ROLL_MU if tgt.has_roll else 1e-4
     fresh = False  # jac is usable at x (measured there, or Broyden-updated to it)
     exact = False  # jac is the finite-difference Jacobian measured at x
     window_err = err
     steps = 0
-    while steps < max_steps and err > pb.opts.tol:
+    while steps < max_steps and _goal_at(fw, tgt, model.var.scale, pb.opts.tol) > pb.opts.tol:
         steps += 1
         if not fresh:
-            fd_jacobian(VarModel(model, tgt.p, tgt.z, tgt.has_dir, False), fw.x, fw.f0, 4, fw.jac, fw.xt, fw.r2)
+            fd_jacobian(VarModel(model, tgt.p, tgt.z, tgt.has_dir, False), fw.x, fw.f0, lr + 1, fw.jac, fw.xt, fw.r2)
             fresh = True
             exact = True
-        stop = not _trial(fw, model.var, lim, tgt.has_dir, mu)
+        stop = not _trial(fw, model.var, lim, tgt, mu)
         if not stop:
-            q, qt = _keep_last_bend(fw, model, lim, tgt.has_dir, tip_of(model, fw.xt))
-            e2 = math.sqrt((q[0] - tgt.p[0]) ** 2 + (q[1] - tgt.p[1]) ** 2 + (q[2] - tgt.p[2]) ** 2)
+            q, qt = _keep_last_bend(fw, model, lim, tgt, tip_of(model, fw.xt))
+            psi = roll_error(model.R, tgt.x, tgt.y) if tgt.has_roll else 0.0  # R: the trial's tip frame
+            w = ROLL_WEIGHT * model.var.scale * psi
+            e2 = math.sqrt((q[0] - tgt.p[0]) ** 2 + (q[1] - tgt.p[1]) ** 2 + (q[2] - tgt.p[2]) ** 2 + w * w)
             if e2 < err and not (tgt.has_dir and qt > last_max + 1e-12):
                 fw.f0[0] = q[0]
                 fw.f0[1] = q[1]
                 fw.f0[2] = q[2]
-                fw.f0[3] = qt
-                _residual(fw.f0, tgt, fw.r2)
-                broyden_update(fw.jac, fw.x, fw.xt, fw.r, fw.r2, 4)
+                fw.f0[3] = psi
+                fw.f0[lr] = qt
+                _residual(fw.f0, tgt, model.var.scale, fw.r2)
+                broyden_update(fw.jac, fw.x, fw.xt, fw.r, fw.r2, lr + 1)
                 exact = False
                 copy1(fw.x, fw.xt, fw.x.shape[0])
-                copy1(fw.r, fw.r2, 4)
+                copy1(fw.r, fw.r2, lr + 1)
                 err = e2
                 mu = max(mu * 0.2, 1e-12)
             else:
@@ -162,61 +207,65 @@ def _gauss_newton(fs, model, pb, err, max_steps, rec, ch):
             if not stop and steps % FINISH_WINDOW == 0:
                 stop = err > FINISH_RHO * window_err
                 window_err = err
-        rec = _note(fs, model, pb, err, rec, ch)
+        rec = _note(fs, model, pb, _goal_at(fw, tgt, model.var.scale, pb.opts.tol), rec, ch)
         if stop:
             break
-    return err, steps, rec
+    return steps, rec
 
 
 @inlined_kernel
-def _trial(fw, var, lim, has_dir, mu):
-    """The trial point xt: a damped step on the position rows, the active set applied, the last
-    bend's limit as a fourth row where the step would cross it, projected into the limits."""
+def _trial(fw, var, lim, tgt, mu):
+    """The trial point xt: a damped step on the position rows (and the roll's), the active set
+    applied, the last bend's limit as one more row where the step would cross it, projected
+    into the limits."""
+    lr = last_row(tgt)
     copy2(fw.use, fw.jac)
-    if not step_from(fw.use, fw.r, 3, mu, fw.x, fw.xt, fw.dx, fw.work):
+    if not step_from(fw.use, fw.r, lr, mu, fw.x, fw.xt, fw.dx, fw.work):
         return False
     for j in range(var.nx):
         fw.dx[j] = fw.xt[j] - fw.x[j]  # the step as taken
-    if drop_outward(lim, var, fw.x, fw.dx, fw.use, 4) and not step_from(fw.use, fw.r, 3, mu, fw.x, fw.xt, fw.dx, fw.work):
+    if drop_outward(lim, var, fw.x, fw.dx, fw.use, lr + 1) and not step_from(fw.use, fw.r, lr, mu, fw.x, fw.xt, fw.dx, fw.work):
         return False
-    if has_dir:
+    if tgt.has_dir:
         # The last bend is fixed by ẑ*: if the step would bend it past its limit (to first
-        # order), add θ_last = limit - margin as a fourth row, weighted to the size of a length.
+        # order), add θ_last = limit - margin as a row, weighted to the size of a length.
         last_max = lim.bmax[lim.bmax.shape[0] - 1]
         dt = 0.0
         for j in range(var.nx):
-            dt += fw.use[3, j] * (fw.xt[j] - fw.x[j])
-        if fw.r[3] + dt > last_max - LAST_MARGIN:
+            dt += fw.use[lr, j] * (fw.xt[j] - fw.x[j])
+        if fw.r[lr] + dt > last_max - LAST_MARGIN:
             for j in range(var.nx):
-                fw.use[3, j] *= var.scale
-            fw.r2[0] = fw.r[0]
-            fw.r2[1] = fw.r[1]
-            fw.r2[2] = fw.r[2]
-            fw.r2[3] = var.scale * (fw.r[3] - (last_max - LAST_MARGIN))
-            if not step_from(fw.use, fw.r2, 4, mu, fw.x, fw.xt, fw.dx, fw.work):
+                fw.use[lr, j] *= var.scale
+            for i in range(lr):
+                fw.r2[i] = fw.r[i]
+            fw.r2[lr] = var.scale * (fw.r[lr] - (last_max - LAST_MARGIN))
+            if not step_from(fw.use, fw.r2, lr + 1, mu, fw.x, fw.xt, fw.dx, fw.work):
                 return False
     project(lim, var, fw.xt)
     return True
 
 
 @inlined_kernel
-def _keep_last_bend(fw, model, lim, has_dir, trial):
+def _keep_last_bend(fw, model, lim, tgt, trial):
     """A trial past the last bend's limit all the same (by the curvature of θ_last along the
     step, which the first-order row cannot see): pull it back onto θ_last = limit - margin
     along the gradient of θ_last (a Newton step on that one equation), less what would push
-    a variable on its own limit outwards; halve the step if that fails. Returns (tip, θ_last)."""
+    a variable on its own limit outwards; halve the step if that fails. Returns (tip, θ_last),
+    model.R the tip frame of the trial."""
     q, qt = trial
     last_max = lim.bmax[lim.bmax.shape[0] - 1]
     var = model.var
+    lr = last_row(tgt)
+    has_dir = tgt.has_dir
     restore = 0
     while has_dir and qt > last_max + 1e-12 and restore < 3:
         restore += 1
         for j in range(var.nx):
-            fw.dx[j] = -fw.jac[3, j]
+            fw.dx[j] = -fw.jac[lr, j]
         drop_outward_of(lim, var, fw.xt, fw.dx)
         slope = 0.0  # d θ_last / d(step along dx) = -|g'|² to first order
         for j in range(var.nx):
-            slope += fw.jac[3, j] * fw.dx[j]
+            slope += fw.jac[lr, j] * fw.dx[j]
         if not slope < 0.0:
             break
         f = (qt - (last_max - LAST_MARGIN)) / -slope

@@ -27,6 +27,9 @@ __all__ = [
     "MethodCode",
     "Param",
     "N_PARAMS",
+    "TargetKind",
+    "TARGET_WIDTH",
+    "ROLL_TOL",
     "Info",
     "N_INFO",
     "Unreachable",
@@ -89,7 +92,7 @@ class MethodCode(IntEnum):
 class Param(IntEnum):
     """Solve parameters: one float array, as the batch and trace entries take them."""
 
-    HAS_DIR = 0  # 1: the target has a direction
+    HAS_DIR = 0  # a TargetKind: 0 position, 1 and a direction, 2 a full pose
     TOL = 1  # position tolerance, robot units
     MAX_ITER = 2  # bound on all the work of a solve
     METHOD = 3  # a MethodCode
@@ -99,10 +102,26 @@ class Param(IntEnum):
 
 N_PARAMS = len(Param)
 
+
+class TargetKind(IntEnum):
+    """What a target fixes (``Param.HAS_DIR``): the tip position, and its direction, and its roll."""
+
+    POSITION = 0
+    DIRECTION = 1
+    POSE = 2  # the tip frame's whole rotation: ẑ* and the x axis x̂*
+
+
+#: Floats per target row, as the kernels take it: [p* (3) | ẑ* (3) | x̂* (3)] (zeros where unused).
+TARGET_WIDTH = 9
+
 #: Fraction of the robot's reach below which the Gauss–Newton finish is tried early.
 SWITCH_FRACTION = 0.1
-#: A solution's tip direction must be within this angle (radians) of the target's.
+#: A solution's tip direction must be within this angle (radians) of the target's; with a full
+#: pose, the rotation from the tip frame to the target's (the angle of R_tipᵀ R*) too.
 DIRECTION_TOL = 1e-6
+#: The roll the solver aims within (rad): half the tolerance, so that the rotation angle the
+#: check measures (roll and direction errors together, by another computation) stays inside it.
+ROLL_TOL = 0.5 * DIRECTION_TOL
 
 
 class Info(IntEnum):
@@ -119,9 +138,11 @@ class Info(IntEnum):
     TIP_DIR = 10  # 10..12 tip direction
     UNREACHABLE = 13  # an Unreachable code: why no configuration can meet the target, where provable
     NTRACE = 14  # rows of the trace written
+    ORI_ERR = 15  # angle of R_tipᵀ R* (rad) with a full-pose target (0 otherwise)
+    TIP_X = 16  # 16..18 the tip frame's x axis
 
 
-N_INFO = len(Info) + 4  # TIP and TIP_DIR hold three values each
+N_INFO = len(Info) + 6  # TIP, TIP_DIR and TIP_X hold three values each
 
 
 class Unreachable(IntEnum):
@@ -148,6 +169,8 @@ class Fault(IntEnum):
     DIRECTION_NOT_FINITE = -2
     DIRECTION_ZERO = -3
     START_NOT_FINITE = -4
+    ORIENTATION_NOT_FINITE = -5
+    ORIENTATION_PARALLEL = -6
 
 
 #: The message of each fault; ``{position}`` and ``{direction}`` are the target's values.
@@ -156,6 +179,8 @@ FAULT_MESSAGES = {
     Fault.DIRECTION_NOT_FINITE: "target direction must be finite, got {direction}",
     Fault.DIRECTION_ZERO: "target direction must be non-zero, got {direction}",
     Fault.START_NOT_FINITE: "values must be finite",
+    Fault.ORIENTATION_NOT_FINITE: "target orientation must be finite",
+    Fault.ORIENTATION_PARALLEL: "target orientation's x axis must not be parallel to its direction",
 }
 
 
@@ -197,10 +222,11 @@ def unpack_blob(blob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return blob[:4, :4], blob[4:]
 
 
-def pack_params(has_dir: bool, tol: float, max_iter: int, method: int, default_start: bool) -> np.ndarray:
-    """The parameter array (N_PARAMS,) of the batch and trace entries."""
+def pack_params(kind: int, tol: float, max_iter: int, method: int, default_start: bool) -> np.ndarray:
+    """The parameter array (N_PARAMS,) of the batch and trace entries; kind: a TargetKind
+    (a bool stands for POSITION or DIRECTION)."""
     params = np.empty(N_PARAMS)
-    params[Param.HAS_DIR] = 1.0 if has_dir else 0.0
+    params[Param.HAS_DIR] = float(int(kind))
     params[Param.TOL] = tol
     params[Param.MAX_ITER] = max_iter
     params[Param.METHOD] = method
@@ -273,9 +299,9 @@ def read_blob(blob):
 
 @leaf_kernel
 def read_params(params):
-    """(has_dir, default_start, SolveOptions) of a parameter array (Param)."""
+    """(target kind (a TargetKind value), default_start, SolveOptions) of a parameter array (Param)."""
     opts = SolveOptions(params[Param.TOL], int(params[Param.MAX_ITER]), int(params[Param.METHOD]), params[Param.SWITCH])
-    return params[Param.HAS_DIR] != 0.0, params[Param.DEFAULT_START] != 0.0, opts
+    return int(params[Param.HAS_DIR]), params[Param.DEFAULT_START] != 0.0, opts
 
 
 @leaf_kernel

@@ -31,9 +31,11 @@ from .arrays import copy2
 from .baselines import run_baseline
 from .chain import Chain, Kept, cfg_from_params, chain_from_params, chain_in, chain_sizes, keep, kept_in, kept_sizes, load_kept, params_from_cfg, tip_error
 from .constraints import reach_of
-from .finish import FinishSpace, finish, finish_space
+from .chain import angles_from_chain
+from .finish import FinishSpace, finish, finish_space, goal_error
 from .layout import KernelInfo, MethodCode, SolveOptions, Unreachable
 from .problem import Outputs, Problem, Records, begin, reach_recorded, straight_only, wrist_unreachable, write_configuration
+from .target import roll_error
 
 __all__ = ["Workspace", "fabrikc_space", "solve_fabrikc", "seed_start", "REACH_WINDOW", "REACH_RHO"]
 
@@ -118,9 +120,20 @@ def solve_fabrikc(pb, ws, start):
 
 @inlined_kernel
 def _reach(pb, ws, pr):
-    """One reaching iteration (Section III), recorded; returns (error, progress)."""
-    err, rec = reach_recorded(pb, ws.ch, pr.rec, ws.R)
-    return err, Progress(pr.it + 1, pr.polish, pr.restarts, pr.best_err, rec, pr.proof)
+    """One reaching iteration (Section III), recorded; returns (error (``finish.goal_error``),
+    position error, progress)."""
+    pos, rec = reach_recorded(pb, ws.ch, pr.rec, ws.R)
+    return _goal(pb, ws, pos), pos, Progress(pr.it + 1, pr.polish, pr.restarts, pr.best_err, rec, pr.proof)
+
+
+@inlined_kernel
+def _goal(pb, ws, pos):
+    """The chain's error (``finish.goal_error``) for its position error pos: with a full-pose
+    target, its roll too (the phases meet the position and ẑ*, not the roll: the finish does)."""
+    if not pb.tgt.has_roll:
+        return pos
+    angles_from_chain(pb.base, ws.ch.D, ws.ch.th, ws.ch.de, ws.R)  # R: the tip frame
+    return goal_error(pos, roll_error(ws.R, pb.tgt.x, pb.tgt.y), pb.tgt, pb.opts.tol)
 
 
 @inlined_kernel
@@ -128,17 +141,20 @@ def _run(pb, ws, pr, err):
     """The loop of steps until the chain is within tol or the budget is spent."""
     opts = pb.opts
     switch = opts.switch * reach_of(pb.lim)
+    pos = err  # the position error (err: the goal error, with the roll of a full pose)
+    err = _goal(pb, ws, pos)
+    pr = Progress(pr.it, pr.polish, pr.restarts, err, pr.rec, pr.proof)
     window_err = err
     run_it = 0
     polished = False
     glob_err = np.inf
-    warm = err > opts.tol and err < switch and _max_bend(ws.ch) >= WARM_MIN_BEND
+    warm = err > opts.tol and pos < switch and _max_bend(ws.ch) >= WARM_MIN_BEND
     while err > opts.tol and pr.it < opts.max_iter:
         stalled = False
         if warm:
             warm = False
         else:
-            err, pr = _reach(pb, ws, pr)
+            err, pos, pr = _reach(pb, ws, pr)
             run_it += 1
             if err < pr.best_err:
                 pr = _kept_best(ws, pr, err)
@@ -147,7 +163,7 @@ def _run(pb, ws, pr, err):
             if run_it % REACH_WINDOW == 0:
                 stalled = err > REACH_RHO * window_err
                 window_err = err
-            if not (stalled or (err < switch and not polished)):
+            if not (stalled or (pos < switch and not polished)):
                 continue
         # Close to the target (or stalled): finish the best shape so far with damped
         # Gauss–Newton, which converges faster than the linear tail of the reaching.
@@ -183,7 +199,7 @@ def _run(pb, ws, pr, err):
         if pr.best_err < glob_err:
             glob_err = pr.best_err
             keep(ws.best, ws.glob)
-        err, pr = _restart(pb, ws, pr)
+        err, pos, pr = _restart(pb, ws, pr)
         window_err = err
         run_it = 0
         polished = False
@@ -199,10 +215,11 @@ def _closest(pb, ws, pr, err):
     escape, no restart, only up to CLOSEST_ITER reaching iterations towards it, the best kept
     (none for a target so far that the phases' arithmetic would overflow)."""
     reach = reach_of(pb.lim)
-    while pr.it < min(CLOSEST_ITER, pb.opts.max_iter) and err < 1e6 * max(reach, 1e-300):
-        err, pr = _reach(pb, ws, pr)
-        if err < pr.best_err:
-            pr = _kept_best(ws, pr, err)
+    pos = err  # the position error alone: the roll does not matter where the position cannot be met
+    while pr.it < min(CLOSEST_ITER, pb.opts.max_iter) and pos < 1e6 * max(reach, 1e-300):
+        _err, pos, pr = _reach(pb, ws, pr)
+        if pos < pr.best_err:
+            pr = _kept_best(ws, pr, pos)
     return pr
 
 
@@ -279,11 +296,12 @@ def _pull_in(pb, ws, pr):
 
 @inlined_kernel
 def _restart(pb, ws, pr):
-    """A new run from the seeded start of this restart; returns (its error, progress)."""
+    """A new run from the seeded start of this restart; returns (its error, position error, progress)."""
     seed_start(pr.restarts, pb.lim, ws.ch)
     cfg_from_params(pb.table, pb.topo, pb.lim, ws.ch.th, ws.ch.de, ws.ch.L, ws.ch.S, ws.run_start)
-    err = tip_error(chain_from_params(pb.base, ws.ch, False, pb.tgt.z, ws.R), pb.tgt.p)
-    return err, _kept_best(ws, pr, err)
+    pos = tip_error(chain_from_params(pb.base, ws.ch, False, pb.tgt.z, ws.R), pb.tgt.p)
+    err = _goal(pb, ws, pos)
+    return err, pos, _kept_best(ws, pr, err)
 
 
 @kernel

@@ -1,4 +1,5 @@
-"""What a solve aims at: a tip position, and optionally the tip's pointing direction.
+"""What a solve aims at: a tip position, optionally the tip's pointing direction, and
+optionally its roll about that direction (a full pose).
 
 This is where a new kind of target goes: a field here, read by the reaching phases
 (which place the tip on it), the finish's residual and the solution check.
@@ -6,22 +7,44 @@ This is where a new kind of target goes: a field here, read by the reaching phas
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 from ._jit import leaf_kernel
+from .layout import TargetKind
 
-__all__ = ["Target", "target_of"]
+__all__ = ["Target", "target_of", "roll_error"]
 
 
 class Target(NamedTuple):
-    """p: position p* (3-vector, robot units); z: unit direction ẑ* (zeros when has_dir is False)."""
+    """p: position p* (3-vector, robot units); z: unit direction ẑ* (zeros when has_dir is
+    False); with has_roll, x and y: the target frame's other axes x̂*, ŷ* = ẑ* × x̂* (the
+    columns of R*; zeros otherwise)."""
 
     p: tuple[float, float, float]
     z: tuple[float, float, float]
     has_dir: bool
+    x: tuple[float, float, float]
+    y: tuple[float, float, float]
+    has_roll: bool
 
 
 @leaf_kernel
-def target_of(values, has_dir):
-    """The Target of a checked (6,) array [p*, ẑ*] (``entry.checked_target`` normalizes ẑ*)."""
-    return Target((values[0], values[1], values[2]), (values[3], values[4], values[5]), has_dir)
+def target_of(values, kind):
+    """The Target of a checked (TARGET_WIDTH,) row [p*, ẑ*, x̂*] of a TargetKind ``kind``
+    (``entry.checked_target`` normalizes ẑ* and makes x̂* a unit vector normal to it)."""
+    z = (values[3], values[4], values[5])
+    x = (values[6], values[7], values[8])
+    y = (z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0])
+    return Target((values[0], values[1], values[2]), z, kind != TargetKind.POSITION.value, x, y, kind == TargetKind.POSE.value)
+
+
+@leaf_kernel
+def roll_error(R, x, y):
+    """ψ (rad, in (-π, π]): the rotation about the tip axis from x̂* to the tip frame's x axis
+    (R: the tip frame, axes as columns; x, y: the target's x̂*, ŷ*). With the tip axis on ẑ*,
+    R = R* Rz(ψ) and |ψ| is the angle of R_tipᵀ R*; otherwise ψ is that of the tip's x axis
+    projected onto the plane of x̂*, ŷ*."""
+    c = R[0, 0] * x[0] + R[1, 0] * x[1] + R[2, 0] * x[2]
+    s = R[0, 0] * y[0] + R[1, 0] * y[1] + R[2, 0] * y[2]
+    return math.atan2(s, c)

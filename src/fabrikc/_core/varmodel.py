@@ -21,6 +21,7 @@ import numpy as np
 from ._jit import inlined_kernel, leaf_kernel
 from .geometry import LINK_CAP, bend_frame, to_local
 from .constraints import reach_of
+from .target import roll_error
 from .vec3 import axpy
 
 __all__ = [
@@ -129,7 +130,10 @@ class TipModel(NamedTuple):
     z: tuple[float, float, float]  # the target direction (the derived last bend's aim)
     L: np.ndarray  # (m,) arc lengths where fixed
     S: np.ndarray  # (m+1,) gaps where fixed
-    R: np.ndarray  # (3, 3) work: the frame of the segment being walked
+    R: np.ndarray  # (3, 3) work: the frame of the segment being walked (the tip frame after tip_of)
+    roll: bool  # the values include the tip's roll ψ about ẑ* from x̂*
+    x: tuple[float, float, float]  # the target's x̂* (with roll)
+    y: tuple[float, float, float]  # the target's ŷ* (with roll)
 
 
 @leaf_kernel
@@ -187,12 +191,17 @@ def tip_of(model, x):
 
 @leaf_kernel
 def tip_values(model, x, out):
-    """The value function of the finish: out[:4] = [tip position, θ_last]."""
+    """The value function of the finish: out[:4] = [tip position, θ_last], or with the roll
+    out[:5] = [tip position, ψ (``target.roll_error``), θ_last]."""
     p, t = tip_of(model, x)
     out[0] = p[0]
     out[1] = p[1]
     out[2] = p[2]
-    out[3] = t
+    if model.roll:
+        out[3] = roll_error(model.R, model.x, model.y)
+        out[4] = t
+    else:
+        out[3] = t
 
 
 class VarModel(NamedTuple):
