@@ -248,6 +248,48 @@ def _obstacles(res: dict[str, Any]) -> list[str]:
     return L + [""]
 
 
+def _poses(res: dict[str, Any]) -> list[str]:
+    L = ["### Full-pose targets (`solve(..., orientation=)`)\n",
+         "Random reachable full poses: forward kinematics (the benchmark's own, `_reference.tip_frames`) of random configurations "
+         "inside the limits. Batch: `solve_batch(..., orientations=)` on every pose; per call: one `solve(robot, p, orientation=R)` "
+         "beside one `solve(robot, p, z)` for the same position and direction, taking turns (medians). Success: tip within 1e-3 mm, "
+         "the angle of R_tipᵀ R* within 1e-6 rad, limits kept. Goals: success ≥ 99.9 %, per-call median ≤ 2× the position+direction solve.\n",
+         "| robot | poses | batch success | per-call poses | per-call success | pose median µs | p99 µs | position+direction median µs | ratio | pose iterations (median / p99) |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
+    for key, e in res["poses"].items():
+        L.append(f"| {key} | {e['targets']:,} | {e['batch_success']:.4f} | {e['per_call_targets']:,} | {e['per_call_success']:.4f} | "
+                 f"{e['pose_us']['median']:.1f} | {e['pose_us']['p99']:.0f} | {e['direction_us']['median']:.1f} | {e['ratio_of_medians']:.2f} | "
+                 f"{e['pose_iterations']['median']:.0f} / {e['pose_iterations']['p99']:.0f} |")
+    return L + [""]
+
+
+def _solve_all(res: dict[str, Any]) -> list[str]:
+    a = res["solve_all"]
+    L = ["### Every solution (`fabrikc.solve_all`)\n",
+         f"Random full poses of case 1 (three segments of fixed length: six variables, finitely many solutions). Reference: an "
+         f"exhaustive search written in the benchmark, independent of the solver: Levenberg–Marquardt on (θ, δ) from "
+         f"{a['reference_starts']:,} scrambled Sobol starts per pose on the benchmark's own forward kinematics, solutions verified "
+         f"(1e-6 mm, 1e-9 rad) and deduplicated as `solve_all` does (`step_sizes` > 1e-3); a reference solution counts as found when "
+         f"a member of `solve_all`'s set lies within 1e-2 of it. Goals: recall ≥ 99 %, median ≤ 1 ms per pose.\n",
+         f"- {a['poses']} poses, {a['reference_solutions']} reference solutions (poses by count: "
+         + ", ".join(f"{k}: {v}" for k, v in sorted(a['counts'].items())) + f"); **recall {100 * a['recall']:.1f} %** "
+         f"({a['found']}/{a['reference_solutions']}); {a['extra_verified']} verified members beyond the reference's.",
+         f"- `solve_all` per pose: **median {a['solve_all_ms']['median']:.2f} ms**, p99 {a['solve_all_ms']['p99']:.1f} ms; "
+         f"the reference {a['reference_s_per_pose']:.1f} s per pose."]
+    c = res.get("family_cover")
+    if c is not None:
+        L.append(f"- A continuous family (case 1, position + direction: a one-dimensional self-motion), {c['targets']} targets: "
+                 f"{c['samples_per_target']} solutions per target from random starts (verified) are within **{c['cover_max']:.3f}** "
+                 f"(`step_sizes`, the largest over all targets; median per target {c['cover_median']['median']:.3f}) of one of "
+                 f"the {c['members']} members `solve_all` returns; `solve_all` median {c['solve_all_ms']['median']:.2f} ms per target.")
+    d = res.get("micsolver_demo")
+    if d is not None:
+        L.append(f"- micsolver's demo (three segments of length 1, max_bend 180°, its position and quaternion): **{d['count']} "
+                 f"solutions** (θ in degrees: {d['thetas_deg']}); the exhaustive search finds {d['reference_solutions']}; "
+                 "micsolver reports 4, 2 of them with every θ ≤ 180°.")
+    return L + [""]
+
+
 #: (the results key a section needs, its renderer), in the order of the page.
 SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("random", _random),
@@ -263,6 +305,8 @@ SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("dask", _dask),
     ("workspace", _workspace),
     ("obstacles", _obstacles),
+    ("poses", _poses),
+    ("solve_all", _solve_all),
     ("fig5", _fig5),
     ("table4", _table4),
     ("crvis", _crvis),

@@ -30,6 +30,7 @@ import suites_clear as clear  # noqa: E402
 import suites_drive as drive  # noqa: E402
 import suites_first as first  # noqa: E402
 import suites_scale as scale  # noqa: E402
+import suites_pose as pose  # noqa: E402
 import suites_solver as solver  # noqa: E402
 import suites_use as use  # noqa: E402
 
@@ -58,6 +59,10 @@ def suites(quick: bool) -> dict[str, Callable[[Callable[[str], None]], Any]]:
         "dask": lambda say: scale.bench_dask(200_000 if quick else 10_000_000, say),
         "workspace": lambda say: scale.bench_workspace(16 if quick else 40, 32, say),
         "obstacles": lambda say: clear.bench_obstacles(10 if quick else 200, say),
+        "poses": lambda say: pose.bench_poses(n // 2, n_timed, rng, say),
+        "solve_all": lambda say: pose.bench_solve_all(5 if quick else 50, 512 if quick else 2048, say),
+        "micsolver_demo": pose.bench_micsolver_demo,
+        "family_cover": lambda say: pose.bench_family_cover(5 if quick else 20, 100 if quick else 500, say),
     }
 
 

@@ -98,7 +98,7 @@ def _reference_solutions(robot, position, rotation, starts, max_bend, iterations
     m = len(robot.segments)
     lengths = np.array([s.length_min for s in robot.segments])
     reach = float(lengths.sum())
-    u = qmc.Sobol(2 * m, scramble=True, seed=7).random(starts)
+    u = qmc.Sobol(2 * m, scramble=True, seed=7).random_base2(int(np.ceil(np.log2(starts))))[:starts]
     x = np.empty((starts, 2 * m))
     x[:, 0::2] = max_bend * np.sqrt(u[:, 0::2])
     x[:, 1::2] = 2 * np.pi * u[:, 1::2] - np.pi
@@ -135,20 +135,24 @@ def _reference_solutions(robot, position, rotation, starts, max_bend, iterations
 def bench_solve_all(n_poses, starts, report) -> AllRow:
     """``solve_all`` on random full poses of a three-segment robot with fixed lengths (six
     variables: finitely many solutions), against the exhaustive search; recall of the
-    reference's distinct solutions and the median time per pose."""
+    reference's distinct solutions, and the median time per pose over three back-to-back
+    rounds of calls (as a planner calls it), apart from the reference's runs."""
     robot = robots()["case1"]
     max_bend = robot.segments[0].max_bend
     rng = np.random.default_rng(13)
     p, R = _random_poses(robot, n_poses, rng)
     fabrikc.solve_all(robot, p[0], orientation=R[0])  # machine code loaded
+    secs = np.empty((3, n_poses))
+    for k in range(3):
+        for i in range(n_poses):
+            t0 = time.perf_counter()
+            fabrikc.solve_all(robot, p[i], orientation=R[i])
+            secs[k, i] = time.perf_counter() - t0
     total = found = extra = 0
-    times = []
     ref_s = 0.0
     counts: dict[str, int] = {}
     for i in range(n_poses):
-        t0 = time.perf_counter()
         sols = fabrikc.solve_all(robot, p[i], orientation=R[i])
-        times.append(1e3 * (time.perf_counter() - t0))
         t0 = time.perf_counter()
         ref = _reference_solutions(robot, p[i], R[i], starts, max_bend)
         ref_s += time.perf_counter() - t0
@@ -157,11 +161,13 @@ def bench_solve_all(n_poses, starts, report) -> AllRow:
         if not ok.all():
             raise AssertionError(f"pose {i}: solve_all returned an unverified solution")
         matched = sum(1 for c in ref if len(mine) and fabrikc.step_sizes(robot, mine, c).min() <= 1e-2)
+        if matched < len(ref):
+            report(f"solve_all pose {i}: {matched} of the reference's {len(ref)} solutions found")
         total += len(ref)
         found += matched
         extra += sum(1 for c in mine if not len(ref) or fabrikc.step_sizes(robot, ref, c).min() > 1e-2)
         counts[str(len(ref))] = counts.get(str(len(ref)), 0) + 1
-    row = AllRow(n_poses, starts, total, found, found / max(total, 1), extra, stats(times), ref_s / n_poses, counts)
+    row = AllRow(n_poses, starts, total, found, found / max(total, 1), extra, stats(1e3 * np.median(secs, axis=0)), ref_s / n_poses, counts)
     report(f"solve_all case1: recall {row.recall:.2%} ({found}/{total}), {extra} found beyond the reference, "
            f"median {row.solve_all_ms.median:.2f} ms per pose; reference {row.reference_s_per_pose:.1f} s per pose")
     return row
@@ -190,4 +196,43 @@ def bench_micsolver_demo(report) -> DemoRow:
     thetas = [np.degrees(c[:, 0]).round(3).tolist() for c in np.asarray(sols.configurations)]
     row = DemoRow(len(sols), bool(all(max(t) <= 180.0 for t in thetas)), len(ref), thetas)
     report(f"micsolver demo: {row.count} solutions (thetas {thetas}); the exhaustive search finds {row.reference_solutions}")
+    return row
+
+
+@dataclass(frozen=True)
+class CoverRow:
+    targets: int
+    members: int
+    samples_per_target: int
+    cover_median: Stats
+    cover_max: float
+    solve_all_ms: Stats
+
+
+def bench_family_cover(n_targets, n_samples, report) -> CoverRow:
+    """A continuous family: position+direction targets of case 1 (six variables, five fixed: a
+    one-dimensional self-motion). The family sampled densely by ``fabrikc.solve`` from random
+    starts (each sample verified by ``_reference``); cover: the largest ``step_sizes`` distance
+    from a sample to the nearest of ``solve_all``'s 32 members."""
+    from _reference import verified
+
+    robot = robots()["case1"]
+    rng = np.random.default_rng(31)
+    p, R = _random_poses(robot, n_targets, rng)
+    fabrikc.solve_all(robot, p[0], R[0, :, 2])
+    covers, worst, times = [], 0.0, []
+    for i in range(n_targets):
+        t0 = time.perf_counter()
+        sols = fabrikc.solve_all(robot, p[i], R[i, :, 2], max_solutions=32)
+        times.append(1e3 * (time.perf_counter() - t0))
+        members = np.asarray(sols.configurations)
+        starts = fabrikc.random_configurations(robot, n_samples, rng)
+        samples = np.array([fabrikc.solve(robot, p[i], R[i, :, 2], initial=s, max_iter=60).configuration.as_array() for s in starts])
+        ok = verified(robot, samples, np.repeat(p[i][None], n_samples, 0), np.repeat(R[i, :, 2][None], n_samples, 0), angle_tol_deg=1e-4)
+        d = np.array([fabrikc.step_sizes(robot, members, c).min() for c in samples[ok]])
+        covers.append(float(np.median(d)))
+        worst = max(worst, float(d.max()))
+    row = CoverRow(n_targets, 32, n_samples, stats(covers), worst, stats(times))
+    report(f"family cover case1 (position+direction): every sampled member within {worst:.3f} of one of 32 members "
+           f"(median per target {row.cover_median.median:.3f}); solve_all median {row.solve_all_ms.median:.2f} ms")
     return row

@@ -234,5 +234,11 @@ def test_cli_solves_full_poses_and_every_solution(tmp_path, capsys, case1):
     assert capsys.readouterr().err == f"fabrikc: {csv_file}: row 1: quaternion (qw, qx, qy, qz) is zero\n"
     assert main(["solve", robot_file, "--targets", str(csv_file), "--all"]) == 2
     assert "--all goes with --target" in capsys.readouterr().err
+    assert main(["solve", robot_file, "--target", *map(str, p), "--rank", "least_bend"]) == 2
+    assert capsys.readouterr().err == "fabrikc solve: --max-solutions and --rank go with --all\n"
+    scene = tmp_path / "scene.toml"
+    scene.write_text('units = "mm"\n[[obstacles]]\ntype = "sphere"\ncenter = [100.0, 100.0, 0.0]\nradius = 5.0\n')
+    assert main(["solve", robot_file, "--target", *map(str, p), "--orientation", *map(str, q), "--scene", str(scene)]) == 2
+    assert capsys.readouterr().err == "fabrikc: orientation targets among obstacles are not supported yet\n"
     assert main(["plot", robot_file, "--target", *map(str, p), "--orientation", *map(str, q), "--all", "--out", str(tmp_path / "all.png")]) == 0
     assert json.loads(capsys.readouterr().out)["count"] >= 1 and (tmp_path / "all.png").stat().st_size > 10_000

@@ -39,11 +39,11 @@ __all__ = ["SolutionSet", "solve_all", "starts_for", "DISTINCT_TOL", "START_ROUN
 #: variable length (as a fraction of its range): ``_path.step_sizes``.
 DISTINCT_TOL = 1e-3
 #: Starts solved per round (in parallel); a round without a new solution ends the search.
-START_ROUND = 32
+START_ROUND = 16
 #: At most this many starts in all.
 MAX_STARTS = 1024
 #: Each start's own iteration bound (a start in no solution's basin gives up early).
-START_MAX_ITER = 25
+START_MAX_ITER = 60
 #: A continuous family is sampled until this many times ``max_solutions`` members are found
 #: (farthest-point sampling then picks ``max_solutions`` of them).
 FAMILY_SAMPLES = 4

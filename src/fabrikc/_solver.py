@@ -191,6 +191,9 @@ def solve(
     if obstacles is not None:
         from ._avoid import solve_among
 
+        if orientation is not None:
+            raise InputError("orientation targets among obstacles are not supported yet")
+
         options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method, "history": history}
         cleared = solve_among(robot, position, direction, obstacles, margin, seeds, options, prefer)
         if strict and not cleared.converged:
