@@ -31,7 +31,8 @@ def _header(res: dict[str, Any]) -> list[str]:
         "wall-clock per call of the Python API (`fabrikc.solve`) unless marked batch. The machine is shared and noisy: read "
         "medians. Success is verified by an independent numpy forward kinematics written from eqs. (1)–(2): tip within 1e-3 "
         "robot units, direction within 0.01°, every θ and length inside its limits.\n",
-    ]
+    ] + ([f"Sections measured later by `fabrikc bench --only` on the same machine and merged into this results file: {m['merged']}.\n"]
+         if m.get("merged") else [])
 
 
 def _random(res: dict[str, Any]) -> list[str]:
@@ -290,6 +291,22 @@ def _solve_all(res: dict[str, Any]) -> list[str]:
     return L + [""]
 
 
+def _obstacle_poses(res: dict[str, Any]) -> list[str]:
+    rows = res["obstacle_poses"]
+    total = sum(e["targets"] for e in rows)
+    met = sum(round(e["success"] * e["targets"]) for e in rows)
+    L = ["### Among obstacles, full poses (CR-Solver's `.pose.csv`: the same targets with the tip's whole rotation)\n",
+         f"As above with `solve(robot, p, orientation=q, obstacles=scene, tol=1e-5)`, the first {rows[0]['targets']} targets of every "
+         "file; success also needs the angle of R_tipᵀ R* within 1e-6 rad (the benchmark's own forward kinematics). "
+         f"All files: **{met}/{total} = {100 * met / total:.1f} %**. Goal (issue 14): ≥ 99.5 % on every row.\n",
+         "| robot | scene | targets | success | in collision | median µs | p99 µs | mean restarts | blind solve clear |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for e in rows:
+        L.append(f"| {e['robot']} | {e['scene']} | {e['targets']} | {e['success']:.4f} | {e['in_collision']} | {e['median_us']:.0f} | "
+                 f"{e['p99_us']:.0f} | {e['mean_restarts']:.2f} | {e['blind_clear']:.2f} |")
+    return L + [""]
+
+
 #: (the results key a section needs, its renderer), in the order of the page.
 SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("random", _random),
@@ -305,6 +322,7 @@ SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("dask", _dask),
     ("workspace", _workspace),
     ("obstacles", _obstacles),
+    ("obstacle_poses", _obstacle_poses),
     ("poses", _poses),
     ("solve_all", _solve_all),
     ("fig5", _fig5),

@@ -238,7 +238,29 @@ def test_cli_solves_full_poses_and_every_solution(tmp_path, capsys, case1):
     assert capsys.readouterr().err == "fabrikc solve: --max-solutions and --rank go with --all\n"
     scene = tmp_path / "scene.toml"
     scene.write_text('units = "mm"\n[[obstacles]]\ntype = "sphere"\ncenter = [100.0, 100.0, 0.0]\nradius = 5.0\n')
-    assert main(["solve", robot_file, "--target", *map(str, p), "--orientation", *map(str, q), "--scene", str(scene)]) == 2
-    assert capsys.readouterr().err == "fabrikc: orientation targets among obstacles are not supported yet\n"
+    assert main(["solve", robot_file, "--target", *map(str, p), "--orientation", *map(str, q), "--scene", str(scene)]) == 0
+    among = json.loads(capsys.readouterr().out)
+    assert among["converged"] and among["orientation_error"] <= 1e-6 and among["clearance"]["distance"] > 0.0
     assert main(["plot", robot_file, "--target", *map(str, p), "--orientation", *map(str, q), "--all", "--out", str(tmp_path / "all.png")]) == 0
     assert json.loads(capsys.readouterr().out)["count"] >= 1 and (tmp_path / "all.png").stat().st_size > 10_000
+
+
+def test_full_poses_among_obstacles_clear_the_scene():
+    from pathlib import Path
+
+    from tests.test_obstacles import sampled_clearance
+
+    data = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "crsolver"
+    robot = fabrikc.load_robot(data / "robots" / "cr4x.toml")
+    scene = fabrikc.load_scene(data / "scenes" / "octahedron.toml")
+    targets = np.loadtxt(data / "cr4x_octahedron.pose.csv", delimiter=",", skiprows=1)[:12]
+    for row in targets:
+        r = fabrikc.solve(robot, row[:3], orientation=row[3:], obstacles=scene, tol=1e-5)
+        assert r.converged, r.reason
+        R = np.array(rotation_of(row[3:])).reshape(3, 3)
+        tp, tR = _tip_frame(robot, r.configuration.as_array())
+        assert np.linalg.norm(tp - row[:3]) <= 1e-5 and _angle_between(tR, R) <= 1e-6
+        assert r.clearance.distance >= 0.0 and sampled_clearance(robot, r.configuration, scene.obstacles) >= r.clearance.distance - 1e-12
+    batch = fabrikc.solve_batch(robot, targets[:, :3], orientations=targets[:, 3:], obstacles=scene, tol=1e-5)
+    assert batch.converged.all() and batch.has_orientation and (batch.clearance[:, 0] >= 0.0).all()
+    assert batch.orientation_error.max() <= 1e-6

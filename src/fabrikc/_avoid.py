@@ -24,6 +24,7 @@ from ._core.layout import Info
 from ._compiled import arrays_of
 from ._core.entry import forward_tips
 from ._errors import InputError
+from ._orientation import rotation_of, row_target
 from ._model import Configuration, Robot
 from ._results import IN_COLLISION, SolveResult
 from ._sampling import random_configurations
@@ -56,7 +57,7 @@ class ClearedResult(SolveResult):
     def __init__(self, base: SolveResult, clear: Clearance, margin: float, iterations: int, restarts: int) -> None:
         out = base._out.copy()
         out[Info.ITER], out[Info.RESTARTS] = iterations, restarts
-        super().__init__(base._robot, out, base._tol, base._method, base._has_history, base._has_dir)
+        super().__init__(base._robot, out, base._tol, base._method, base._has_history, base._has_dir, base._has_pose)
         self._clearance = clear
         self._margin = margin
 
@@ -113,7 +114,10 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         return ClearedResult(best, best_clear, margin, used, restarts)
     options.pop("initial", None)
     best_converged = result.converged
-    for start in _nearest_clear_seeds(robot, scene, position, direction, margin, seeds):
+    aim = direction
+    if aim is None and options.get("orientation") is not None:
+        aim = rotation_of(options["orientation"])[2::3]  # the orientation's z axis: its third column
+    for start in _nearest_clear_seeds(robot, scene, position, aim, margin, seeds):
         if used >= budget:
             break
         trial = solve(robot, position, direction, initial=start, max_iter=min(budget - used, SEED_MAX_ITER), **options)
@@ -169,7 +173,8 @@ def _bank_clearances(robot: Robot, scene: Scene) -> np.ndarray:
 
 
 def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: Any, margin: float, count: int) -> Iterator[np.ndarray]:
-    """Up to ``count`` bank configurations, nearest the target first, whose bodies clear the scene."""
+    """Up to ``count`` bank configurations, nearest the target first (a full pose: by its position
+    and direction, the roll left to the finish), whose bodies clear the scene."""
     cfgs, tips = _seed_bank(robot)
     p = np.asarray(position, dtype=float)
     score = np.einsum("ij,ij->i", tips[:, :3] - p, tips[:, :3] - p) / robot.reach**2
@@ -190,22 +195,22 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: A
             yield cfgs[k]
 
 
-def clear_batch(robot: Robot, targets: np.ndarray, has_dir: bool, cfg: np.ndarray, info: np.ndarray, tol: float,
+def clear_batch(robot: Robot, targets: np.ndarray, kind: int, cfg: np.ndarray, info: np.ndarray, tol: float,
                 among: tuple[Scene | Sequence[Obstacle], float, int], options: dict[str, Any]) -> np.ndarray:
     """``solve_batch`` with ``obstacles=``: the batch's configurations (N, n, 3) and infos (N,
-    N_INFO) are kept where they clear the scene by the margin; the other rows that met their
-    target are solved again, one by one, as ``solve(..., obstacles=)`` would (rows replaced in
+    N_INFO) of target rows (N, TARGET_WIDTH) of a TargetKind ``kind`` are kept where they clear
+    the scene by the margin; the other rows that met their target are solved again, one by one, as ``solve(..., obstacles=)`` would (rows replaced in
     place). Returns the clearance rows (N, 4): distance, segment, s, obstacle."""
     from ._core.layout import N_INFO
     from ._options import is_converged
 
     obstacles, margin, seeds = among
     scene = as_scene(obstacles, robot.units)
-    met = is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol)
+    met = is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol, info[:, Info.ORI_ERR])
     clear = clearance_rows(robot, cfg, scene)
     for k in np.flatnonzero(met & (clear[:, 0] < margin)):
-        z = targets[k, 3:6] if has_dir else None
-        r = solve_among(robot, targets[k, :3], z, scene, margin, seeds, dict(options))
+        z, orientation = row_target(targets[k], kind)
+        r = solve_among(robot, targets[k, :3], z, scene, margin, seeds, {**options, "orientation": orientation})
         info[k] = r._out[:N_INFO]
         cfg[k] = r.configuration.as_array()
         clear[k] = r.clearance.as_row()

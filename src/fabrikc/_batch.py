@@ -117,8 +117,6 @@ def solve_batch(
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
     if orientations is not None and method != "fabrikc":
         raise InputError(f"orientation targets are solved by method 'fabrikc' only, got {method!r}")
-    if orientations is not None and obstacles is not None:
-        raise InputError("orientation targets among obstacles are not supported yet")
     targets = target_rows(positions, directions, orientations)
     n_targets = targets.shape[0]
     kind = target_kind(directions, orientations)
@@ -142,8 +140,9 @@ def solve_batch(
     from ._avoid import clear_batch
 
     options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method}
-    clear = clear_batch(robot, targets, has_dir, cfg, info, tol, (obstacles, margin, seeds), options)
-    return BatchResult(robot=robot, method=method, has_direction=has_dir, has_orientation=False, **cleared_arrays(cfg, info, tol, clear, margin))
+    clear = clear_batch(robot, targets, kind, cfg, info, tol, (obstacles, margin, seeds), options)
+    return BatchResult(robot=robot, method=method, has_direction=has_dir, has_orientation=kind == TargetKind.POSE.value,
+                       **cleared_arrays(cfg, info, tol, clear, margin))
 
 
 def batch_arrays(cfg: np.ndarray, info: np.ndarray, tol: float) -> dict[str, np.ndarray]:

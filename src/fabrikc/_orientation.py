@@ -11,7 +11,7 @@ import numpy as np
 from ._core.layout import DIRECTION_TOL
 from ._errors import InputError
 
-__all__ = ["rotation_of", "rotation_rows", "quaternion_of", "quaternions_of", "frame_of", "agreed_direction", "ORTHONORMAL_TOL"]
+__all__ = ["row_target", "rotation_of", "rotation_rows", "quaternion_of", "quaternions_of", "frame_of", "agreed_direction", "ORTHONORMAL_TOL"]
 
 #: How far a given rotation matrix may be from orthonormal (max |RᵀR - I|) and still be taken.
 ORTHONORMAL_TOL = 1e-6
@@ -131,6 +131,14 @@ def frame_of(x_axis: np.ndarray, z_axis: np.ndarray) -> np.ndarray:
     R[:, 1] = np.cross(z_axis, x_axis)
     R[:, 2] = z_axis
     return R
+
+
+def row_target(row: np.ndarray, kind: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """(direction, orientation) of a kernel target row [p*, ẑ*, x̂*] of a TargetKind value
+    ``kind``, as ``solve`` takes them (the direction None where the orientation holds it)."""
+    if kind == 2:
+        return None, frame_of(row[6:9], row[3:6])
+    return (row[3:6] if kind == 1 else None), None
 
 
 def agreed_direction(direction: Any, z_axis: tuple[float, float, float]) -> None:

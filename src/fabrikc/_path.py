@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._actuation import actuation
+from ._orientation import row_target
 from ._batch import batch_arrays, cleared_arrays, target_kind, target_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
@@ -122,8 +123,8 @@ def solve_path(
     limit = DEFAULT_MAX_STEP if max_step is None else float(max_step)
     if not limit > 0.0 or not np.isfinite(limit):
         raise InputError(f"max_step must be a positive number, got {max_step!r}", location="max_step")
-    if orientations is not None and (method != "fabrikc" or obstacles is not None):
-        raise InputError("orientation waypoints are solved by method 'fabrikc' without obstacles only")
+    if orientations is not None and method != "fabrikc":
+        raise InputError(f"orientation targets are solved by method 'fabrikc' only, got {method!r}")
     targets = target_rows(positions, directions, orientations)
     kind = target_kind(directions, orientations)
     start = initial_array(robot, initial)
@@ -131,7 +132,7 @@ def solve_path(
     cfg = np.empty((n, robot.n_segments, 3))
     info = np.empty((n, N_INFO))
     if obstacles is not None:
-        clear = _among(robot, targets, directions is not None, initial, (obstacles, margin, seeds), {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
+        clear = _among(robot, targets, kind, initial, (obstacles, margin, seeds), {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
         fields = cleared_arrays(cfg, info, tol, clear, margin)
     else:
         if n:
@@ -151,7 +152,7 @@ def solve_path(
                       tendon_step=tendon_step, has_orientation=kind == TargetKind.POSE.value, **fields)
 
 
-def _among(robot: Robot, targets: np.ndarray, has_dir: bool, initial: Any, among: tuple[Any, float, int], options: dict[str, Any],
+def _among(robot: Robot, targets: np.ndarray, kind: int, initial: Any, among: tuple[Any, float, int], options: dict[str, Any],
            cfg: np.ndarray, info: np.ndarray) -> np.ndarray:
     """The waypoints solved among obstacles one call each, from the last converged one (into
     cfg (N, n, 3) and info (N, N_INFO)); returns their clearance rows (N, 4)."""
@@ -161,8 +162,8 @@ def _among(robot: Robot, targets: np.ndarray, has_dir: bool, initial: Any, among
     clear = np.empty((targets.shape[0], 4))
     start = initial
     for k in range(targets.shape[0]):
-        z = targets[k, 3:6] if has_dir else None
-        r = solve(robot, targets[k, :3], z, initial=start, obstacles=obstacles, margin=margin, seeds=seeds, **options)
+        z, orientation = row_target(targets[k], kind)
+        r = solve(robot, targets[k, :3], z, initial=start, obstacles=obstacles, margin=margin, seeds=seeds, orientation=orientation, **options)
         info[k] = r._out[:N_INFO]
         cfg[k] = r.configuration.as_array()
         clear[k] = r.clearance.as_row()

@@ -191,10 +191,8 @@ def solve(
     if obstacles is not None:
         from ._avoid import solve_among
 
-        if orientation is not None:
-            raise InputError("orientation targets among obstacles are not supported yet")
 
-        options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method, "history": history}
+        options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method, "history": history, "orientation": orientation}
         cleared = solve_among(robot, position, direction, obstacles, margin, seeds, options, prefer)
         if strict and not cleared.converged:
             raise UnreachableTarget(cleared, cleared.position_error)

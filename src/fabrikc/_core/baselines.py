@@ -93,7 +93,7 @@ def solve_baseline(pb, bs, start, rec):
     params_from_cfg(pb.table, pb.topo, pb.lim, start, ch)
     pack_vars(bs.var, ch, bw.x)
     project(pb.lim, bs.var, bw.x)
-    model = VarModel(TipModel(bs.var, pb.base, (0.0, 0.0, 0.0), ch.L, ch.S, bs.R, False, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), pb.tgt.p, pb.tgt.z, pb.tgt.has_dir, True)
+    model = VarModel(TipModel(bs.var, pb.base, (0.0, 0.0, 0.0), ch.L, ch.S, bs.R), pb.tgt.p, pb.tgt.z, pb.tgt.has_dir, True, False, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     it, rec = _iterate(bs, model, pb, 6 if pb.tgt.has_dir else 3, rec)
     unpack_vars(bs.var, bw.x, ch)
     cfg_from_params(pb.table, pb.topo, pb.lim, ch.th, ch.de, ch.L, ch.S, pb.out.cfg)

@@ -29,7 +29,7 @@ from .constraints import drop_outward, drop_outward_of, project
 from .layout import ROLL_TOL
 from .lsq import broyden_update, step_from
 from .target import roll_error
-from .varmodel import TipModel, VarModel, Vars, fd_jacobian, pack_vars, tip_of, tip_values, unpack_vars, variables
+from .varmodel import TipModel, VarModel, Vars, fd_jacobian, pack_vars, roll_values, tip_of, tip_values, unpack_vars, variables
 
 __all__ = ["FinishSpace", "finish_space", "finish", "goal_error", "last_row", "FINISH_WINDOW", "FINISH_RHO"]
 
@@ -68,16 +68,17 @@ class FinishSpace(NamedTuple):
 
 
 @inlined_kernel
-def finish_space(lim, has_dir):
-    """The FinishSpace for these limits and a target with or without a direction."""
+def finish_space(lim, has_dir, has_roll):
+    """The FinishSpace for these limits and a target with or without a direction (and a roll)."""
     m = lim.bmax.shape[0]
     var = variables(m - 1 if has_dir and m > 0 else m, lim)  # a straight-only robot (m = 0) is never finished
     nx = var.nx
-    kw = max(5, nx)
+    w = 5 if has_roll else 4  # the values: position, (roll,) θ_last
+    kw = max(w, nx)
     vec = np.empty((3, nx))
-    rows = np.empty((3, 5))
-    jacs = np.empty((10, nx))
-    return FinishSpace(var, FinishWork(vec[0], vec[1], vec[2], rows[0], rows[1], rows[2], jacs[0:5], jacs[5:10], np.empty((kw, kw + 1))))
+    rows = np.empty((3, w))
+    jacs = np.empty((2 * w, nx))
+    return FinishSpace(var, FinishWork(vec[0], vec[1], vec[2], rows[0], rows[1], rows[2], jacs[0:w], jacs[w : 2 * w], np.empty((kw, kw + 1))))
 
 
 @inlined_kernel
@@ -113,18 +114,29 @@ def finish(fs, ch, pb, max_steps, R, rec):
     fw = fs.fw
     pack_vars(var, ch, fw.x)
     project(pb.lim, var, fw.x)
-    model = TipModel(var, pb.base, tgt.z, ch.L, ch.S, R, tgt.has_roll, tgt.x, tgt.y)
-    tip_values(model, fw.x, fw.f0)
+    model = TipModel(var, pb.base, tgt.z, ch.L, ch.S, R)
+    if tgt.has_roll:
+        roll_values(model, fw.x, fw.f0, tgt.x, tgt.y)
+    else:
+        tip_values(model, fw.x, fw.f0)
     err = _residual(fw.f0, tgt, var.scale, fw.r)
     steps = 0
     if tgt.has_dir and fw.f0[last_row(tgt)] > pb.lim.bmax[m - 1] + 1e-12:
         # ẑ* bends the last segment past its limit from here: no feasible start.
         return np.inf, 0, rec
     if var.nx > 0:
-        steps, rec = _gauss_newton(fs, model, pb, err, max_steps, rec, ch)
+        err, steps, rec = _gauss_newton(fs, model, pb, err, max_steps, rec, ch)
     unpack_vars(var, fw.x, ch)
     chain_from_params(pb.base, ch, tgt.has_dir, tgt.z, R)
-    return _goal_at(fw, tgt, var.scale, pb.opts.tol), steps, rec
+    return _goal_of(err, fw, tgt, var.scale, pb.opts.tol), steps, rec
+
+
+@inlined_kernel
+def _goal_of(err, fw, tgt, scale, tol):
+    """The :func:`goal_error` at x, whose merit is err (the position error itself without a roll)."""
+    if not tgt.has_roll:
+        return err
+    return _goal_at(fw, tgt, scale, tol)
 
 
 @leaf_kernel
@@ -161,8 +173,8 @@ def _residual(values, tgt, scale, r):
 
 @inlined_kernel
 def _gauss_newton(fs, model, pb, err, max_steps, rec, ch):
-    """The finish's iteration from a feasible x (merit err); returns (steps, records), x the
-    best point and fw.r its residual."""
+    """The finish's iteration from a feasible x (merit err); returns (merit, steps, records) of
+    the best point (x, its residual fw.r)."""
     fw = fs.fw
     lim = pb.lim
     tgt = pb.tgt
@@ -173,10 +185,10 @@ def _gauss_newton(fs, model, pb, err, max_steps, rec, ch):
     exact = False  # jac is the finite-difference Jacobian measured at x
     window_err = err
     steps = 0
-    while steps < max_steps and _goal_at(fw, tgt, model.var.scale, pb.opts.tol) > pb.opts.tol:
+    while steps < max_steps and _goal_of(err, fw, tgt, model.var.scale, pb.opts.tol) > pb.opts.tol:
         steps += 1
         if not fresh:
-            fd_jacobian(VarModel(model, tgt.p, tgt.z, tgt.has_dir, False), fw.x, fw.f0, lr + 1, fw.jac, fw.xt, fw.r2)
+            fd_jacobian(VarModel(model, tgt.p, tgt.z, tgt.has_dir, False, tgt.has_roll, tgt.x, tgt.y), fw.x, fw.f0, lr + 1, fw.jac, fw.xt, fw.r2)
             fresh = True
             exact = True
         stop = not _trial(fw, model.var, lim, tgt, mu)
@@ -207,10 +219,10 @@ def _gauss_newton(fs, model, pb, err, max_steps, rec, ch):
             if not stop and steps % FINISH_WINDOW == 0:
                 stop = err > FINISH_RHO * window_err
                 window_err = err
-        rec = _note(fs, model, pb, _goal_at(fw, tgt, model.var.scale, pb.opts.tol), rec, ch)
+        rec = _note(fs, model, pb, _goal_of(err, fw, tgt, model.var.scale, pb.opts.tol), rec, ch)
         if stop:
             break
-    return steps, rec
+    return err, steps, rec
 
 
 @inlined_kernel

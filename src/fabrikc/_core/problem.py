@@ -18,7 +18,7 @@ from .geometry import bend_frame, bend_of_direction, one_minus_cos_over, sinc, t
 from .constraints import Limits, clip_gap, limits_of
 from .layout import DIRECTION_TOL, Col, Kind, MethodCode, SolveOptions, Unreachable, write_snapshot
 from .reaching import backward_phase, forward_phase
-from .target import Target
+from .target import Target, aim_of
 from .vec3 import angle, dot, row, sub
 
 __all__ = ["Problem", "Outputs", "Records", "problem_of", "scaled_norm", "unreachable", "wrist_unreachable", "limited", "note_step", "begin", "reach_recorded", "straight_only", "write_configuration"]
@@ -214,9 +214,10 @@ def begin(pb, ch, start, R):
 def reach_recorded(pb, ch, rec, R):
     """One reaching iteration (forward, then backward phase), the chain recorded after
     each phase and the error (eq. 8) after both. Returns (e, records)."""
-    forward_phase(ch, pb.lim, pb.tgt, pb.base, limited(pb))
+    aim = aim_of(pb.tgt)
+    forward_phase(ch, pb.lim, aim, pb.base, limited(pb))
     rec = _note_chain(pb, rec, ch)
-    p = backward_phase(ch, pb.lim, pb.tgt, pb.base, limited(pb))
+    p = backward_phase(ch, pb.lim, aim, pb.base, limited(pb))
     rec = _note_chain(pb, rec, ch)
     err = tip_error(p, pb.tgt.p)
     return err, note_step(pb, rec, err, ch, R)

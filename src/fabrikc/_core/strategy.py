@@ -96,7 +96,7 @@ def fabrikc_space(pb):
     best, f, r = kept_in(flat, f, rows, r, m)
     kept, f, r = kept_in(flat, f, rows, r, m)
     glob, f, r = kept_in(flat, f, rows, r, m)
-    return Workspace(ch, best, kept, glob, rows[r : r + 3], rows[r + 3 : r + 3 + n], finish_space(pb.lim, pb.tgt.has_dir), rows[r + 3 + n : r + 3 + 2 * n])
+    return Workspace(ch, best, kept, glob, rows[r : r + 3], rows[r + 3 : r + 3 + n], finish_space(pb.lim, pb.tgt.has_dir, pb.tgt.has_roll), rows[r + 3 + n : r + 3 + 2 * n])
 
 
 @leaf_kernel
@@ -126,7 +126,7 @@ def _reach(pb, ws, pr):
     return _goal(pb, ws, pos), pos, Progress(pr.it + 1, pr.polish, pr.restarts, pr.best_err, rec, pr.proof)
 
 
-@inlined_kernel
+@leaf_kernel
 def _goal(pb, ws, pos):
     """The chain's error (``finish.goal_error``) for its position error pos: with a full-pose
     target, its roll too (the phases meet the position and ẑ*, not the roll: the finish does)."""

@@ -13,7 +13,7 @@ from typing import NamedTuple
 from ._jit import leaf_kernel
 from .layout import TargetKind
 
-__all__ = ["Target", "target_of", "roll_error"]
+__all__ = ["Target", "Aim", "target_of", "aim_of", "roll_error"]
 
 
 class Target(NamedTuple):
@@ -27,6 +27,21 @@ class Target(NamedTuple):
     x: tuple[float, float, float]
     y: tuple[float, float, float]
     has_roll: bool
+
+
+class Aim(NamedTuple):
+    """What the reaching phases place the tip on: p* and, with has_dir, ẑ* (the roll of a full
+    pose is the finish's). A bundle of its own so that the phases' arguments stay this small."""
+
+    p: tuple[float, float, float]
+    z: tuple[float, float, float]
+    has_dir: bool
+
+
+@leaf_kernel
+def aim_of(tgt):
+    """The Aim of a Target."""
+    return Aim(tgt.p, tgt.z, tgt.has_dir)
 
 
 @leaf_kernel

@@ -34,6 +34,7 @@ __all__ = [
     "VarModel",
     "tip_of",
     "tip_values",
+    "roll_values",
     "pose_residual",
     "model_values",
     "fd_jacobian",
@@ -131,9 +132,6 @@ class TipModel(NamedTuple):
     L: np.ndarray  # (m,) arc lengths where fixed
     S: np.ndarray  # (m+1,) gaps where fixed
     R: np.ndarray  # (3, 3) work: the frame of the segment being walked (the tip frame after tip_of)
-    roll: bool  # the values include the tip's roll ψ about ẑ* from x̂*
-    x: tuple[float, float, float]  # the target's x̂* (with roll)
-    y: tuple[float, float, float]  # the target's ŷ* (with roll)
 
 
 @leaf_kernel
@@ -191,17 +189,24 @@ def tip_of(model, x):
 
 @leaf_kernel
 def tip_values(model, x, out):
-    """The value function of the finish: out[:4] = [tip position, θ_last], or with the roll
-    out[:5] = [tip position, ψ (``target.roll_error``), θ_last]."""
+    """The value function of the finish: out[:4] = [tip position, θ_last]."""
     p, t = tip_of(model, x)
     out[0] = p[0]
     out[1] = p[1]
     out[2] = p[2]
-    if model.roll:
-        out[3] = roll_error(model.R, model.x, model.y)
-        out[4] = t
-    else:
-        out[3] = t
+    out[3] = t
+
+
+@leaf_kernel
+def roll_values(model, x, out, tx, ty):
+    """The finish's values with a full pose: out[:5] = [tip position, ψ, θ_last], ψ the roll
+    about ẑ* from the target's x̂* = tx (``target.roll_error``; ty: ŷ*)."""
+    p, t = tip_of(model, x)
+    out[0] = p[0]
+    out[1] = p[1]
+    out[2] = p[2]
+    out[3] = roll_error(model.R, tx, ty)
+    out[4] = t
 
 
 class VarModel(NamedTuple):
@@ -211,7 +216,10 @@ class VarModel(NamedTuple):
     tp: tuple[float, float, float]
     tz: tuple[float, float, float]
     has_dir: bool
-    pose: bool  # True: the pose residual (the baselines); False: [tip position, θ_last] (the finish)
+    pose: bool  # True: the pose residual (the baselines); False: [tip position, (ψ,) θ_last] (the finish)
+    roll: bool  # the finish's values include the roll ψ (``roll_values``)
+    tx: tuple[float, float, float]  # the target's x̂* (with roll)
+    ty: tuple[float, float, float]  # the target's ŷ* (with roll)
 
 
 @leaf_kernel
@@ -246,7 +254,10 @@ def model_values(model, x, out):
     if model.pose:
         pose_residual(model, x, out)
     else:
-        tip_values(model.tip, x, out)
+        if model.roll:
+            roll_values(model.tip, x, out, model.tx, model.ty)
+        else:
+            tip_values(model.tip, x, out)
 
 
 @leaf_kernel
