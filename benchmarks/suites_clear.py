@@ -69,38 +69,43 @@ def _pose_ok(robot, cfg, position, direction, tol, angle_tol) -> bool:
     return bool(np.linalg.norm(p[0] - position) <= tol and angle <= angle_tol and limits)
 
 
+def _files(suffix: str, count: int):
+    """(robot name, robot, scene name, scene, its first ``count`` targets) of every robot × scene file."""
+    for name in ROBOTS:
+        robot = fabrikc.load_robot(CRSOLVER / "robots" / f"{name}.toml")
+        for scene_name in SCENES:
+            scene = fabrikc.load_scene(CRSOLVER / "scenes" / f"{scene_name}.toml")
+            yield name, robot, scene_name, scene, np.loadtxt(CRSOLVER / f"{name}_{scene_name}{suffix}", delimiter=",", skiprows=1)[:count]
+
+
 def bench_obstacles(count: int, report) -> list[SceneRow]:
     """The first ``count`` targets of every robot × scene file, one ``solve(..., obstacles=)``
     each (position + direction, tol 1e-5 m), timed as a loop of calls; success = tip within 1e-5 m, direction within
     1e-6 rad, limits kept, and the body clear (verified_clear). ``blind_clear``: the share of
     obstacle-blind solves (the same call without the scene) that happen to be clear."""
     rows = []
-    for name in ROBOTS:
-        robot = fabrikc.load_robot(CRSOLVER / "robots" / f"{name}.toml")
-        for scene_name in SCENES:
-            scene = fabrikc.load_scene(CRSOLVER / "scenes" / f"{scene_name}.toml")
-            targets = np.loadtxt(CRSOLVER / f"{name}_{scene_name}.csv", delimiter=",", skiprows=1)[:count]
-            fabrikc.solve(robot, targets[0, :3], targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
-            directions = targets[:, 3:] / np.linalg.norm(targets[:, 3:], axis=1, keepdims=True)
-            times, results = [], []
-            for position, direction in zip(targets[:, :3], directions):  # timed as a loop of calls, checked after
-                t0 = time.perf_counter()
-                results.append(fabrikc.solve(robot, position, direction, obstacles=scene, tol=1e-5))
-                times.append(time.perf_counter() - t0)
-            ok = collide = blind = 0
-            for position, direction, r in zip(targets[:, :3], directions, results):
-                cfg = r.configuration.as_array()
-                ok += bool(r.converged and _pose_ok(robot, cfg, position, direction, 1e-5, 1e-6) and verified_clear(robot, cfg, scene))
-                collide += r.reason == "in collision"
-                b = fabrikc.solve(robot, position, direction, tol=1e-5)
-                blind += bool(b.converged and verified_clear(robot, b.configuration.as_array(), scene))
-            restarts = [r.restarts for r in results]
-            t = np.array(times) * 1e6
-            row_ = SceneRow(name, scene_name, len(targets), ok / len(targets), collide, float(np.median(t)), float(np.percentile(t, 99)),
-                            float(np.mean(restarts)), blind / len(targets))
-            report(f"obstacles {name}/{scene_name}: success {row_.success:.4f}, median {row_.median_us:.0f} us, p99 {row_.p99_us:.0f} us, "
-                   f"blind clear {row_.blind_clear:.2f}")
-            rows.append(row_)
+    for name, robot, scene_name, scene, targets in _files(".csv", count):
+        fabrikc.solve(robot, targets[0, :3], targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
+        directions = targets[:, 3:] / np.linalg.norm(targets[:, 3:], axis=1, keepdims=True)
+        times, results = [], []
+        for position, direction in zip(targets[:, :3], directions):  # timed as a loop of calls, checked after
+            t0 = time.perf_counter()
+            results.append(fabrikc.solve(robot, position, direction, obstacles=scene, tol=1e-5))
+            times.append(time.perf_counter() - t0)
+        ok = collide = blind = 0
+        for position, direction, r in zip(targets[:, :3], directions, results):
+            cfg = r.configuration.as_array()
+            ok += bool(r.converged and _pose_ok(robot, cfg, position, direction, 1e-5, 1e-6) and verified_clear(robot, cfg, scene))
+            collide += r.reason == "in collision"
+            b = fabrikc.solve(robot, position, direction, tol=1e-5)
+            blind += bool(b.converged and verified_clear(robot, b.configuration.as_array(), scene))
+        restarts = [r.restarts for r in results]
+        t = np.array(times) * 1e6
+        row_ = SceneRow(name, scene_name, len(targets), ok / len(targets), collide, float(np.median(t)), float(np.percentile(t, 99)),
+                        float(np.mean(restarts)), blind / len(targets))
+        report(f"obstacles {name}/{scene_name}: success {row_.success:.4f}, median {row_.median_us:.0f} us, p99 {row_.p99_us:.0f} us, "
+               f"blind clear {row_.blind_clear:.2f}")
+        rows.append(row_)
     return rows
 
 
@@ -113,30 +118,26 @@ def bench_obstacle_poses(count: int, report) -> list[SceneRow]:
     from fabrikc._orientation import rotation_rows
 
     rows = []
-    for name in ROBOTS:
-        robot = fabrikc.load_robot(CRSOLVER / "robots" / f"{name}.toml")
-        for scene_name in SCENES:
-            scene = fabrikc.load_scene(CRSOLVER / "scenes" / f"{scene_name}.toml")
-            targets = np.loadtxt(CRSOLVER / f"{name}_{scene_name}.pose.csv", delimiter=",", skiprows=1)[:count]
-            rotations = rotation_rows(targets[:, 3:], len(targets))
-            fabrikc.solve(robot, targets[0, :3], orientation=targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
-            times, results = [], []
-            for position, q in zip(targets[:, :3], targets[:, 3:]):  # timed as a loop of calls, checked after
-                t0 = time.perf_counter()
-                results.append(fabrikc.solve(robot, position, orientation=q, obstacles=scene, tol=1e-5))
-                times.append(time.perf_counter() - t0)
-            ok = collide = blind = 0
-            for position, R, q, r in zip(targets[:, :3], rotations, targets[:, 3:], results):
-                cfg = r.configuration.as_array()
-                p, F = tip_frames(robot, cfg[None])
-                pose_ok = np.linalg.norm(p[0] - position) <= 1e-5 and rotation_angles(F, R[None])[0] <= 1e-6
-                ok += bool(r.converged and pose_ok and _pose_ok(robot, cfg, position, R[:, 2], 1e-5, 1e-6) and verified_clear(robot, cfg, scene))
-                collide += r.reason == "in collision"
-                b = fabrikc.solve(robot, position, orientation=q, tol=1e-5)
-                blind += bool(b.converged and verified_clear(robot, b.configuration.as_array(), scene))
-            t = np.array(times) * 1e6
-            row_ = SceneRow(name, scene_name, len(targets), ok / len(targets), collide, float(np.median(t)), float(np.percentile(t, 99)),
-                            float(np.mean([r.restarts for r in results])), blind / len(targets))
-            report(f"obstacle poses {name}/{scene_name}: success {row_.success:.4f}, median {row_.median_us:.0f} us, p99 {row_.p99_us:.0f} us")
-            rows.append(row_)
+    for name, robot, scene_name, scene, targets in _files(".pose.csv", count):
+        rotations = rotation_rows(targets[:, 3:], len(targets))
+        fabrikc.solve(robot, targets[0, :3], orientation=targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
+        times, results = [], []
+        for position, q in zip(targets[:, :3], targets[:, 3:]):  # timed as a loop of calls, checked after
+            t0 = time.perf_counter()
+            results.append(fabrikc.solve(robot, position, orientation=q, obstacles=scene, tol=1e-5))
+            times.append(time.perf_counter() - t0)
+        ok = collide = blind = 0
+        for position, R, q, r in zip(targets[:, :3], rotations, targets[:, 3:], results):
+            cfg = r.configuration.as_array()
+            p, F = tip_frames(robot, cfg[None])
+            pose_ok = np.linalg.norm(p[0] - position) <= 1e-5 and rotation_angles(F, R[None])[0] <= 1e-6
+            ok += bool(r.converged and pose_ok and _pose_ok(robot, cfg, position, R[:, 2], 1e-5, 1e-6) and verified_clear(robot, cfg, scene))
+            collide += r.reason == "in collision"
+            b = fabrikc.solve(robot, position, orientation=q, tol=1e-5)
+            blind += bool(b.converged and verified_clear(robot, b.configuration.as_array(), scene))
+        t = np.array(times) * 1e6
+        row_ = SceneRow(name, scene_name, len(targets), ok / len(targets), collide, float(np.median(t)), float(np.percentile(t, 99)),
+                        float(np.mean([r.restarts for r in results])), blind / len(targets))
+        report(f"obstacle poses {name}/{scene_name}: success {row_.success:.4f}, median {row_.median_us:.0f} us, p99 {row_.p99_us:.0f} us")
+        rows.append(row_)
     return rows
