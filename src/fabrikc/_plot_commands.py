@@ -34,7 +34,9 @@ def _plot_all(args: argparse.Namespace, robot: Robot, options: dict[str, Any], e
         sys.stderr.write("fabrikc: no solution found: nothing drawn\n")
     else:
         target = (args.target, args.direction if args.orientation is None else sols[0].tip_direction)
-        plotting.plot_many(robot, list(sols), [target] * len(sols), args.out)
+        kind = "a continuous family, " if sols.continuous else ""
+        plotting.plot_many(robot, list(sols), [target] * len(sols), args.out,
+                           title=f"{robot.name or 'robot'}: {kind}{len(sols)} solutions of one target")
     obj = {"out": args.out if len(sols) else None, "count": len(sols), "continuous": sols.continuous, "units": robot.units}
     with output(out, None) as sink:
         sink.write(dumps(obj))

@@ -133,14 +133,16 @@ def plot_many(
     results: Sequence[SolveResult],
     targets: Sequence[tuple[npt.ArrayLike, npt.ArrayLike | None]],
     path: str | os.PathLike[str],
+    title: str | None = None,
 ) -> Any:
     """Write a .png/.svg of many solutions overlaid with their targets (as the paper's Fig. 6b),
-    or the .html view of them; returns the matplotlib Figure (None for .html)."""
+    or the .html view of them; returns the matplotlib Figure (None for .html). ``title``:
+    default "NAME: k/N targets solved"."""
     ext = check_ext(path, (".png", ".svg", ".html"))
+    solved = sum(r.converged for r in results)
+    title = title if title is not None else f"{robot.name or 'robot'}: {solved}/{len(results)} targets solved"
     if ext == ".html":
-        solved = sum(r.converged for r in results)
-        write_html(robot, [r.configuration for r in results], path, targets=targets,
-                   title=f"{robot.name or 'robot'}: {solved}/{len(results)} targets solved")
+        write_html(robot, [r.configuration for r in results], path, targets=targets, title=title)
         return None
     fig = _figure(9.0, 8.0)
     ax = fig.add_subplot(projection="3d")
@@ -152,8 +154,7 @@ def plot_many(
         allp.append(np.asarray(p, dtype=float)[None])
     if allp:
         equal_axes(ax, np.vstack(allp), robot.units)
-    solved = sum(r.converged for r in results)
-    ax.set_title(f"{robot.name or 'robot'}: {solved}/{len(results)} targets solved", fontsize=10)
+    ax.set_title(title, fontsize=10)
     ax.legend(handles=_legend(robot, virtual=False, extra=[("solution (faint: not converged)", {"color": "tab:blue", "alpha": 0.6, "linewidth": 3})]),
               fontsize=7, loc="upper left")
     fig.tight_layout()
