@@ -183,7 +183,7 @@ def test_solve_all_ranks_and_limits(case1):
     near = fabrikc.solve_all(case1, p, orientation=R, initial=start)
     assert fabrikc.step_sizes(case1, start, near.configurations[0]) <= fabrikc.DISTINCT_TOL
     assert len(fabrikc.solve_all(case1, p, orientation=R, max_solutions=1)) == 1
-    with pytest.raises(fabrikc.InputError, match=r"^unknown rank 'most' \(one of start, least_bend\)$"):
+    with pytest.raises(fabrikc.InputError, match=r"^unknown rank 'most' \(one of start, least_bend, clearance\)$"):
         fabrikc.solve_all(case1, p, orientation=R, rank="most")
     with pytest.raises(fabrikc.InputError, match=r"^max_solutions must be a positive integer, got 0$"):
         fabrikc.solve_all(case1, p, orientation=R, max_solutions=0)
@@ -264,3 +264,32 @@ def test_full_poses_among_obstacles_clear_the_scene():
     batch = fabrikc.solve_batch(robot, targets[:, :3], orientations=targets[:, 3:], obstacles=scene, tol=1e-5)
     assert batch.converged.all() and batch.has_orientation and (batch.clearance[:, 0] >= 0.0).all()
     assert batch.orientation_error.max() <= 1e-6
+
+
+def test_solve_all_among_obstacles_keeps_the_clear_solutions(capsys):
+    from pathlib import Path
+
+    from tests.test_obstacles import sampled_clearance
+
+    data = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "crsolver"
+    robot = fabrikc.load_robot(data / "robots" / "cr3.toml")  # six variables: finitely many solutions of a full pose
+    scene = fabrikc.load_scene(data / "scenes" / "octahedron.toml")
+    row = np.loadtxt(data / "cr3_octahedron.pose.csv", delimiter=",", skiprows=1)[0]
+    blind = fabrikc.solve_all(robot, row[:3], orientation=row[3:], tol=1e-5)
+    among = fabrikc.solve_all(robot, row[:3], orientation=row[3:], tol=1e-5, obstacles=scene, rank="clearance")
+    assert 1 <= len(among) and len(among) + among.in_collision == len(blind)
+    distances = [r.clearance.distance for r in among]
+    assert distances == sorted(distances, reverse=True) and all(r.converged for r in among)
+    for r in among:
+        assert sampled_clearance(robot, r.configuration, scene.obstacles) >= r.clearance.distance - 1e-12 >= -1e-12
+    for r in blind:  # every blind solution is a member exactly when it clears the scene
+        clear = fabrikc.clearance(robot, r.configuration, scene).distance >= 0.0
+        assert clear == any(fabrikc.step_sizes(robot, r.configuration.as_array(), c) <= fabrikc.DISTINCT_TOL for c in among.configurations)
+    with pytest.raises(fabrikc.InputError, match=r"^rank 'clearance' ranks solutions among obstacles: give obstacles=$"):
+        fabrikc.solve_all(robot, row[:3], orientation=row[3:], rank="clearance")
+    robot_file = str(data / "robots" / "cr3.toml")
+    args = ["--target", *map(str, row[:3]), "--orientation", *map(str, row[3:]), "--tol", "1e-5", "--all"]
+    assert main(["solve", robot_file, *args, "--scene", str(data / "scenes" / "octahedron.toml"), "--rank", "clearance"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["count"] == len(among) and obj["in_collision"] == among.in_collision
+    assert [s["clearance"]["distance"] for s in obj["solutions"]] == pytest.approx(distances)

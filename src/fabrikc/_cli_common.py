@@ -86,12 +86,11 @@ def every_solution(args: argparse.Namespace, robot: Robot, options: dict[str, An
     """The SolutionSet of ``--all`` (one target, no obstacles, method fabrikc)."""
     from ._solve_all import solve_all
 
-    if "obstacles" in options or getattr(args, "scene", None) is not None:
-        raise UsageError(f"fabrikc {command}: --all among obstacles (--scene) is not supported yet")
     if args.method != "fabrikc" or (command == "solve" and args.history):
         raise UsageError(f"fabrikc {command}: --all solves with method fabrikc, without --history")
+    among = {"obstacles": options["obstacles"], "margin": options["margin"]} if "obstacles" in options else {}
     return solve_all(robot, args.target, args.direction, orientation=args.orientation, max_solutions=args.max_solutions,
-                     rank=args.rank, initial=options["initial"], tol=options["tol"])
+                     rank=args.rank, initial=options["initial"], tol=options["tol"], **among)
 
 
 def writable(path: str) -> None:

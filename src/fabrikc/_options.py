@@ -38,8 +38,9 @@ Method = Literal["fabrikc", "paper", "jacobian", "dls"]
 #: The method names, in the order of :data:`Method`.
 METHODS: tuple[str, ...] = get_args(Method)
 
-#: How ``solve_all`` ranks its solutions: nearest the start first, or least bending (Σθ²) first.
-Rank = Literal["start", "least_bend"]
+#: How ``solve_all`` ranks its solutions: nearest the start first, least bending (Σθ²) first,
+#: or (among obstacles) most clearance first.
+Rank = Literal["start", "least_bend", "clearance"]
 RANKS: tuple[str, ...] = get_args(Rank)
 
 _CODE = {name: int(MethodCode[name.upper()]) for name in METHODS}

@@ -26,6 +26,8 @@ def _plot_all(args: argparse.Namespace, robot: Robot, options: dict[str, Any], e
 
     if args.target is None:
         raise UsageError("fabrikc plot: --all goes with --target (every solution of one target)")
+    if args.scene is not None:
+        raise UsageError("fabrikc plot: --all draws no scene (fabrikc solve --all --scene lists the clear solutions)")
     if ext not in (".png", ".svg", ".html"):
         raise UsageError(f"fabrikc plot: --all draws .png, .svg or .html, got {Path(args.out).name!r}")
     writable(args.out)

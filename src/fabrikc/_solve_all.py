@@ -12,14 +12,17 @@ along it by farthest-point sampling.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from ._avoid import ClearedResult
 from ._batch import target_kind, target_rows
+from ._clearance import Clearance, clearance_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import solve_many
@@ -29,6 +32,7 @@ from ._model import Robot, SegmentType
 from ._options import DEFAULT_MAX_ITER, RANKS, Rank, check_options, is_converged
 from ._path import bend_coordinates, step_sizes
 from ._results import SolveResult
+from ._scene import Obstacle, Scene, as_scene
 from ._solver import initial_array, pose_floats, target_floats
 
 __all__ = ["SolutionSet", "solve_all", "starts_for", "DISTINCT_TOL", "START_ROUND", "MAX_STARTS"]
@@ -64,6 +68,8 @@ class SolutionSet:
         starts: Starts solved.
         last_new_start: The start (counted from 1) at which the last new solution appeared
             (0: none found).
+        in_collision: With ``obstacles=``: the distinct solutions found whose body does not
+            clear the scene by the margin (not members).
     """
 
     robot: Robot
@@ -73,6 +79,7 @@ class SolutionSet:
     rank: str
     starts: int
     last_new_start: int
+    in_collision: int = 0
 
     def __len__(self) -> int:
         return len(self.results)
@@ -86,7 +93,7 @@ class SolutionSet:
     def to_dict(self) -> dict[str, Any]:
         """The CLI's JSON: count, continuous, and the solution objects."""
         return {"count": len(self), "continuous": self.continuous, "rank": self.rank, "starts": self.starts,
-                "last_new_start": self.last_new_start, "solutions": [r.to_dict() for r in self.results]}
+                "last_new_start": self.last_new_start, "in_collision": self.in_collision, "solutions": [r.to_dict() for r in self.results]}
 
 
 def _halton(count: int, dims: int, skip: int) -> np.ndarray:
@@ -156,6 +163,8 @@ def solve_all(
     initial: Any = None,
     tol: float | None = None,
     max_starts: int = MAX_STARTS,
+    obstacles: Scene | Sequence[Obstacle] | None = None,
+    margin: float = 0.0,
 ) -> SolutionSet:
     """Every solution of a target (position; with a direction; or a full pose), as far as
     FABRIKc from starts spread over the limits finds them.
@@ -166,10 +175,13 @@ def solve_all(
         max_solutions: At most this many solutions (≥ 1): the best ranked of the distinct
             ones found, or for a continuous family members spread along it.
         rank: ``"start"``: nearest ``initial`` first (bend-vector coordinates, as ``_path.step_sizes``);
-            ``"least_bend"``: smallest Σθ² first.
+            ``"least_bend"``: smallest Σθ² first; ``"clearance"`` (with ``obstacles``): most clearance first.
         initial: The start of the ranking (default straight); it is also the first start.
         tol: Position tolerance, as for :func:`~fabrikc.solve`.
         max_starts: At most this many starts (rounds of ``START_ROUND``).
+        obstacles, margin: As for :func:`~fabrikc.solve`: only the solutions whose body clears the
+            scene by ``margin`` are members (each result carries its ``clearance``); the distinct
+            solutions found in collision are counted in ``in_collision``.
     """
     if isinstance(max_solutions, bool) or not isinstance(max_solutions, (int, np.integer)) or max_solutions < 1:
         raise InputError(f"max_solutions must be a positive integer, got {max_solutions!r}")
@@ -177,6 +189,10 @@ def solve_all(
         raise InputError(f"max_starts must be a positive integer, got {max_starts!r}")
     if rank not in RANKS:
         raise InputError(f"unknown rank {rank!r} (one of {', '.join(RANKS)})")
+    if rank == "clearance" and obstacles is None:
+        raise InputError("rank 'clearance' ranks solutions among obstacles: give obstacles=")
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not math.isfinite(margin):
+        raise InputError(f"margin must be a finite number, got {margin!r}", location="margin")
     arrays = arrays_of(robot)
     tol, _max_iter, method, code = check_options(tol, DEFAULT_MAX_ITER, "fabrikc", arrays.default_tol)
     kind = target_kind(direction, orientation)
@@ -203,12 +219,23 @@ def solve_all(
             last_new = new
         else:
             break
-    order = _ranked(robot, np.array(found).reshape(-1, robot.n_segments, 3), origin, rank, max_solutions, continuous)
+    every = np.array(found).reshape(-1, robot.n_segments, 3)
+    clear = None
+    keep = list(range(len(found)))
+    if obstacles is not None:
+        clear = clearance_rows(robot, every, as_scene(obstacles, robot.units))
+        keep = [i for i in keep if clear[i, 0] >= margin]
+    order = [keep[j] for j in _ranked(robot, every[keep], origin, rank, max_solutions, continuous, None if clear is None else clear[keep, 0])]
     cfgs = np.array([found[i] for i in order]).reshape(-1, robot.n_segments, 3)
     cfgs.setflags(write=False)
-    results = tuple(SolveResult(robot, np.concatenate((infos[i], found[i].reshape(-1))), tol, method, False, kind != 0, kind == 2)
-                    for i in order)
-    return SolutionSet(robot, cfgs, results, continuous, rank, used, last_new)
+    results = []
+    for i in order:
+        result = SolveResult(robot, np.concatenate((infos[i], found[i].reshape(-1))), tol, method, False, kind != 0, kind == 2)
+        if clear is not None:
+            d, seg, s, ob = clear[i]
+            result = ClearedResult(result, Clearance(float(d), int(seg), float(s), int(ob)), margin, result.iterations, result.restarts)
+        results.append(result)
+    return SolutionSet(robot, cfgs, tuple(results), continuous, rank, used, last_new, len(found) - len(keep))
 
 
 def _target_row(position: Any, direction: Any, orientation: Any) -> np.ndarray:
@@ -248,12 +275,16 @@ def _add_distinct(robot: Robot, found: list[np.ndarray], infos: list[np.ndarray]
     return last
 
 
-def _ranked(robot: Robot, cfgs: np.ndarray, origin: np.ndarray, rank: str, limit: int, continuous: bool) -> list[int]:
+def _ranked(robot: Robot, cfgs: np.ndarray, origin: np.ndarray, rank: str, limit: int, continuous: bool,
+            clearances: np.ndarray | None) -> list[int]:
     """Indices of the members to return, best first: the ``limit`` best ranked, or for a
     continuous family ``limit`` members by farthest-point sampling from the best ranked."""
     if cfgs.shape[0] == 0:
         return []
-    key = step_sizes(robot, origin, cfgs) if rank == "start" else (cfgs[:, :, 0] ** 2).sum(axis=1)
+    if rank == "clearance" and clearances is not None:
+        key = -clearances
+    else:
+        key = step_sizes(robot, origin, cfgs) if rank == "start" else (cfgs[:, :, 0] ** 2).sum(axis=1)
     by_rank = [int(i) for i in np.argsort(key, kind="stable")]
     if not continuous or len(by_rank) <= limit:
         return by_rank[:limit]

@@ -98,7 +98,7 @@ def _add_all_options(p: argparse.ArgumentParser, all_help: str) -> None:
     p.add_argument("--all", action="store_true", help=all_help)
     p.add_argument("--max-solutions", type=_positive_int, default=32, help="with --all: at most this many solutions (default 32)")
     p.add_argument("--rank", choices=RANKS, default="start",
-                   help="with --all: nearest the start (--initial, default straight) first, or least bending first")
+                   help="with --all: nearest the start (--initial, default straight) first, least bending first, or (with --scene) most clearance first")
 
 
 def build_parser() -> argparse.ArgumentParser:
