@@ -264,3 +264,20 @@ def test_a_path_among_obstacles_stays_clear():
     assert first_hit > 10  # up to the first blind collision the two paths are the same solutions
     assert np.allclose(path.configurations[:first_hit], blind.configurations[:first_hit], atol=1e-4)  # the same branch (per call and compiled loop round apart)
     assert np.allclose(path.step[:first_hit], blind.step[:first_hit], atol=1e-4)
+
+
+def test_prefer_from_the_command_line(capsys):
+    robot, scene, targets = _crsolver("cr4x", "lattice", 3)
+    robot_file = str(CRSOLVER / "robots" / "cr4x.toml")
+    scene_file = str(CRSOLVER / "scenes" / "lattice.toml")
+    for row in targets:
+        target = ["--target", *map(str, row[:3]), "--direction", *map(str, row[3:]), "--tol", "1e-5", "--scene", scene_file]
+        assert main(["solve", robot_file, *target, "--prefer", "clearance"]) == 0
+        best = json.loads(capsys.readouterr().out)
+        want = fabrikc.solve(robot, row[:3], row[3:], obstacles=scene, tol=1e-5, prefer="clearance")
+        assert best["converged"] and best["clearance"]["distance"] == pytest.approx(want.clearance.distance, abs=1e-12)
+        assert main(["solve", robot_file, *target]) == 0
+        first = json.loads(capsys.readouterr().out)
+        assert best["clearance"]["distance"] >= first["clearance"]["distance"] - 1e-12
+    assert main(["solve", robot_file, "--target", "0", "0", "1", "--prefer", "least_bend"]) == 2
+    assert capsys.readouterr().err == "fabrikc solve: --margin and --prefer go with --scene\n"

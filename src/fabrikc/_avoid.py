@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Sequence
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -24,6 +24,7 @@ from ._core.layout import Info
 from ._compiled import arrays_of
 from ._core.entry import forward_tips
 from ._errors import InputError
+from ._options import PREFER, Prefer
 from ._orientation import rotation_of, row_target
 from ._model import Configuration, Robot
 from ._results import IN_COLLISION, SolveResult
@@ -33,8 +34,6 @@ from ._scene import Obstacle, Scene, as_scene
 __all__ = ["ClearedResult", "solve_among", "DEFAULT_SEEDS", "Prefer", "PREFER"]
 
 #: How a solve among obstacles chooses among the clear solutions it finds.
-Prefer = Literal["start", "clearance", "least_bend"]
-PREFER: tuple[Prefer, ...] = ("start", "clearance", "least_bend")
 
 #: Restarts tried after the caller's start when its solution collides.
 DEFAULT_SEEDS = 64

@@ -39,8 +39,12 @@ def solve_cmd(args: argparse.Namespace, out: TextIO) -> int:
         if "-" in (args.robot, args.initial, args.targets) and args.scene == "-":
             raise UsageError("fabrikc solve: only one file can be read from standard input")
         options.update(obstacles=load_scene(args.scene), margin=args.margin)
-    elif args.margin != 0.0:
-        raise UsageError("fabrikc solve: --margin goes with --scene")
+        if not args.all:
+            options["prefer"] = args.prefer
+        elif args.prefer != "start":
+            raise UsageError("fabrikc solve: --prefer goes with one solution; --all ranks its solutions by --rank")
+    elif args.margin != 0.0 or args.prefer != "start":
+        raise UsageError("fabrikc solve: --margin and --prefer go with --scene")
     if args.targets is not None:
         all_options_unused(args, "solve")
         if args.scene is not None and (args.format != "jsonl" or args.scheduler is not None):

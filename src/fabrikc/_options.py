@@ -20,6 +20,8 @@ __all__ = [
     "METHODS",
     "Rank",
     "RANKS",
+    "Prefer",
+    "PREFER",
     "DEFAULT_TOL",
     "DEFAULT_MAX_ITER",
     "DIRECTION_TOL",
@@ -42,6 +44,11 @@ METHODS: tuple[str, ...] = get_args(Method)
 #: or (among obstacles) most clearance first.
 Rank = Literal["start", "least_bend", "clearance"]
 RANKS: tuple[str, ...] = get_args(Rank)
+
+#: Which clear solution a solve among obstacles returns (``solve(..., prefer=)``): the first
+#: found (the caller's start first), the one of most clearance, or the one of least Σθ².
+Prefer = Literal["start", "clearance", "least_bend"]
+PREFER: tuple[str, ...] = get_args(Prefer)
 
 _CODE = {name: int(MethodCode[name.upper()]) for name in METHODS}
 

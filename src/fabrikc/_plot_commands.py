@@ -57,7 +57,8 @@ def _plot_among(args: argparse.Namespace, robot: Robot, options: dict[str, Any],
         raise UsageError("fabrikc plot: only one file can be read from standard input")
     scene = load_scene(args.scene)
     writable(args.out)
-    result = solve(robot, args.target, args.direction, obstacles=scene, margin=args.margin, orientation=args.orientation, **options)
+    result = solve(robot, args.target, args.direction, obstacles=scene, margin=args.margin, orientation=args.orientation,
+                   prefer=args.prefer, **options)
     if ext == ".html":
         plotting.write_html(robot, [result.configuration], args.out, targets=[(args.target, args.direction)],
                             title=plotting.result_title(robot, result), scene=scene, margin=args.margin)
@@ -76,6 +77,8 @@ def plot(args: argparse.Namespace, out: TextIO) -> int:
     robot, initial = robot_and_start(args)
     ext = Path(args.out).suffix.lower()
     options = {"initial": initial, "tol": args.tol, "max_iter": args.max_iter, "method": args.method}
+    if args.scene is None and (args.margin != 0.0 or args.prefer != "start"):
+        raise UsageError("fabrikc plot: --margin and --prefer go with --scene")
     if args.all:
         return _plot_all(args, robot, options, ext, out)
     all_options_unused(args, "plot")

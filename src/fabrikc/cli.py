@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import NoReturn, TextIO
 
 from ._errors import FabrikcError
-from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, METHODS, RANKS
+from ._options import DEFAULT_MAX_ITER, DEFAULT_TOL, METHODS, PREFER, RANKS
 
 __all__ = ["build_parser", "main", "EXIT_OK", "EXIT_NOT_CONVERGED", "EXIT_BAD_INPUT"]
 
@@ -94,6 +94,11 @@ def _add_scene_options(p: argparse.ArgumentParser, scene_help: str) -> None:
     p.add_argument("--margin", type=_finite_float, default=0.0, help="with --scene: the clearance required, robot units (default 0)")
 
 
+def _add_prefer_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--prefer", choices=PREFER, default="start",
+                   help="with --scene: the first clear solution (default), the one of most clearance, or of least bending")
+
+
 def _add_all_options(p: argparse.ArgumentParser, all_help: str) -> None:
     p.add_argument("--all", action="store_true", help=all_help)
     p.add_argument("--max-solutions", type=_positive_int, default=32, help="with --all: at most this many solutions (default 32)")
@@ -117,6 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--degrees", action="store_true", help="angles (theta, delta, direction error) in degrees")
     p_solve.add_argument("--scheduler", metavar="ADDRESS", help="with --targets: solve on this Dask scheduler's workers (the dask extra)")
     _add_scene_options(p_solve, "obstacles: a solution must keep the body clear of them (JSON adds clearance)")
+    _add_prefer_option(p_solve)
     _add_all_options(p_solve, "with --target: every solution (JSON: count, continuous, solutions)")
 
     p_track = sub.add_parser("track", help="follow a path: every waypoint from the previous solution; prints JSON Lines (or CSV)")
@@ -132,6 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "a path followed waypoint by waypoint, played (.gif or .html)")
     p_plot.add_argument("--out", required=True, metavar="FILE", help="output: .png, .svg, .gif or .html")
     _add_scene_options(p_plot, "with --target: solve among these obstacles and draw them (.png, .svg or .html)")
+    _add_prefer_option(p_plot)
     _add_all_options(p_plot, "with --target: every solution, drawn overlaid (.png, .svg or .html)")
 
     p_fk = sub.add_parser("fk", help="forward kinematics of a configuration, with its limits checked; prints JSON")
