@@ -135,24 +135,30 @@ def test_a_screenshot_shows_the_robot(live, tmp_path):
     assert body.sum() > 400 and ys.max() - ys.min() > 60, "the robot is drawn"
 
 
-def test_the_command_prints_its_url_and_serves_until_interrupted():
+def _serve_and_interrupt(args):
+    """Run ``fabrikc view ARGS`` in its own process, fetch the page at the URL its first line
+    prints (status 200), stop it with Ctrl-C (exit 0); returns that first line."""
     import signal
     import subprocess
     import sys
 
-    proc = subprocess.Popen([sys.executable, "-m", "fabrikc.cli", "view", str(EXAMPLES / "case1.toml"), "--port", "0"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "fabrikc.cli", "view", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stdout.readline()
-        assert line.startswith("fabrikc view: http://127.0.0.1:") and line.endswith(" (Ctrl-C stops)\n")
-        url = line.split()[2]
-        with urllib.request.urlopen(url + "/") as page:
+        assert line.startswith("fabrikc view: http://127.0.0.1:"), proc.stderr.read() if proc.poll() is not None else line
+        with urllib.request.urlopen(line.split()[2] + "/") as page:
             assert page.status == 200
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
     finally:
         if proc.poll() is None:
             proc.kill()
+    return line
+
+
+def test_the_command_prints_its_url_and_serves_until_interrupted():
+    line = _serve_and_interrupt([str(EXAMPLES / "case1.toml"), "--port", "0"])
+    assert line.endswith(" (Ctrl-C stops)\n")
 
 
 def test_a_path_is_played_back(case1):
@@ -183,27 +189,12 @@ def test_a_path_among_obstacles_is_solved_among_them():
 
 
 def test_the_command_takes_a_scene_a_path_and_a_host(tmp_path):
-    import signal
-    import subprocess
-    import sys
-
     root = EXAMPLES.parent / "benchmarks" / "data" / "crsolver"
     path = tmp_path / "path.csv"
     rows = np.loadtxt(root / "cr3x_random.csv", delimiter=",", skiprows=1)[:5]
     path.write_text("x,y,z,dx,dy,dz\n" + "\n".join(",".join(map(repr, r)) for r in rows.tolist()) + "\n")
-    proc = subprocess.Popen([sys.executable, "-m", "fabrikc.cli", "view", str(root / "robots" / "cr3x.toml"), "--port", "0", "--host", "127.0.0.1",
-                             "--scene", str(root / "scenes" / "random.toml"), "--margin", "0.01", "--path", str(path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        line = proc.stdout.readline()
-        assert line.startswith("fabrikc view: http://127.0.0.1:"), proc.stderr.read() if proc.poll() is not None else line
-        with urllib.request.urlopen(line.split()[2] + "/") as page:
-            assert page.status == 200
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=30) == 0
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    _serve_and_interrupt([str(root / "robots" / "cr3x.toml"), "--port", "0", "--host", "127.0.0.1",
+                          "--scene", str(root / "scenes" / "random.toml"), "--margin", "0.01", "--path", str(path)])
 
 
 def test_a_scene_is_drawn_and_kept_clear():

@@ -31,7 +31,7 @@ from ._results import IN_COLLISION, SolveResult
 from ._sampling import random_configurations
 from ._scene import Obstacle, Scene, as_scene
 
-__all__ = ["ClearedResult", "solve_among", "DEFAULT_SEEDS", "Prefer", "PREFER"]
+__all__ = ["ClearedResult", "solve_among", "checked_margin", "DEFAULT_SEEDS", "Prefer", "PREFER"]
 
 #: How a solve among obstacles chooses among the clear solutions it finds.
 
@@ -93,8 +93,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     or of least bending (Σθ²)."""
     from ._solver import solve
 
-    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not math.isfinite(margin):
-        raise InputError(f"margin must be a finite number, got {margin!r}", location="margin")
+    checked_margin(margin)
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 0:
         raise InputError(f"seeds must be an integer >= 0, got {seeds!r}", location="seeds")
     if prefer not in PREFER:
@@ -135,6 +134,13 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     if chosen is not None:
         return ClearedResult(chosen[1], chosen[2], margin, used, restarts)
     return ClearedResult(best, best_clear, margin, used, restarts)
+
+
+def checked_margin(margin: Any) -> float:
+    """A clearance margin as a float, or the one-line error naming ``margin``."""
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not math.isfinite(margin):
+        raise InputError(f"margin must be a finite number, got {margin!r}", location="margin")
+    return float(margin)
 
 
 def _cost(prefer: Prefer, result: SolveResult, clear: Clearance) -> float:

@@ -18,10 +18,10 @@ from ._options import DEFAULT_MAX_ITER, Method, check_options, is_converged
 from ._orientation import rotation_rows
 from ._results import BatchResult
 from ._scene import Obstacle, Scene
-from ._solver import initial_array
+from ._solver import initial_array, target_kind
 from ._avoid import DEFAULT_SEEDS
 
-__all__ = ["BatchResult", "solve_batch", "target_rows", "target_kind", "batch_arrays", "cleared_arrays", "batch_result"]
+__all__ = ["BatchResult", "solve_batch", "target_rows", "batch_arrays", "cleared_arrays", "batch_result"]
 
 
 def _rows3(value: npt.ArrayLike, what: str) -> np.ndarray:
@@ -63,13 +63,6 @@ def target_rows(positions: npt.ArrayLike, directions: npt.ArrayLike | None, orie
             raise InputError(f"directions row {int(np.argmax(zero))}: must be non-zero")
         targets[:, 3:6] = dirs / norms[:, None]
     return targets
-
-
-def target_kind(directions: Any, orientations: Any) -> int:
-    """The TargetKind value of a batch's targets."""
-    if orientations is not None:
-        return TargetKind.POSE.value
-    return TargetKind.POSITION.value if directions is None else TargetKind.DIRECTION.value
 
 
 def solve_batch(

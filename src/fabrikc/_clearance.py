@@ -56,6 +56,14 @@ class Clearance:
     s: float | None
     obstacle: int | None
 
+    @classmethod
+    def of_row(cls, row: np.ndarray) -> "Clearance":
+        """The Clearance of a row (distance, segment, s, obstacle) as :meth:`as_row` writes it."""
+        d, seg, s, ob = (float(v) for v in row)
+        if seg < 0:
+            return cls(d, None, None, None)
+        return cls(d, int(seg), s, int(ob))
+
     def as_row(self) -> tuple[float, float, float, float]:
         """(distance, segment, s, obstacle) as BatchResult.clearance holds it (-1 for none)."""
         return (self.distance, -1 if self.segment is None else self.segment, 0.0 if self.s is None else self.s,

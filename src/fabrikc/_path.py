@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from ._actuation import actuation
 from ._orientation import row_target
-from ._batch import batch_arrays, cleared_arrays, target_kind, target_rows
+from ._batch import batch_arrays, cleared_arrays, target_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import solve_many
@@ -29,7 +29,7 @@ from ._options import DEFAULT_MAX_ITER, Method, check_options
 from ._results import BatchResult
 from ._scene import Obstacle, Scene
 from ._avoid import DEFAULT_SEEDS
-from ._solver import initial_array
+from ._solver import initial_array, target_kind
 
 __all__ = ["bend_coordinates", "PathResult", "solve_path", "step_sizes", "DEFAULT_MAX_STEP"]
 

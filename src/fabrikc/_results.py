@@ -317,9 +317,9 @@ class BatchResult:
             self.reason(i), self.orientation_error[i] if self.has_orientation else None, self.tip_x_axes[i],
         )
         if self.clearance is not None:
-            d, seg, s, ob = self.clearance[i]
-            obj["clearance"] = ({"distance": float(d), "segment": int(seg), "s": float(s), "obstacle": int(ob)} if np.isfinite(d) else
-                                {"distance": None, "segment": None, "s": None, "obstacle": None})
+            from ._clearance import Clearance
+
+            obj["clearance"] = Clearance.of_row(self.clearance[i]).to_dict()
         return obj
 
 

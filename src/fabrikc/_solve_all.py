@@ -12,7 +12,6 @@ along it by farthest-point sampling.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -20,20 +19,20 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._avoid import ClearedResult
-from ._batch import target_kind, target_rows
+from ._avoid import ClearedResult, checked_margin
+from ._batch import target_rows
 from ._clearance import Clearance, clearance_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import solve_many
-from ._core.layout import N_INFO, Info, TargetKind, pack_params
+from ._core.layout import N_INFO, Info, Param, TargetKind, pack_params
 from ._errors import InputError
 from ._model import Robot, SegmentType
 from ._options import DEFAULT_MAX_ITER, RANKS, Rank, check_options, is_converged
 from ._path import bend_coordinates, step_sizes
 from ._results import SolveResult
 from ._scene import Obstacle, Scene, as_scene
-from ._solver import initial_array, pose_floats, target_floats
+from ._solver import initial_array, pose_floats, target_floats, target_kind
 
 __all__ = ["SolutionSet", "solve_all", "starts_for", "DISTINCT_TOL", "START_ROUND", "MAX_STARTS"]
 
@@ -96,13 +95,13 @@ class SolutionSet:
                 "last_new_start": self.last_new_start, "in_collision": self.in_collision, "solutions": [r.to_dict() for r in self.results]}
 
 
-def _halton(count: int, dims: int, skip: int) -> np.ndarray:
-    """Points ``skip .. skip + count - 1`` of the Halton sequence in [0, 1)^dims (count, dims)."""
+def _halton(count: int, dims: int) -> np.ndarray:
+    """The first ``count`` points of the Halton sequence in [0, 1)^dims (count, dims)."""
     primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71, 73, 79, 83, 89, 97, 101, 103, 107]
     if dims > len(primes):
         raise InputError(f"solve_all spreads its starts over at most {len(primes)} variables, the robot has {dims}")
     out = np.zeros((count, dims))
-    idx = np.arange(skip + 1, skip + count + 1)
+    idx = np.arange(1, count + 1)
     for d in range(dims):
         base = primes[d]
         f = np.ones(count)
@@ -128,10 +127,8 @@ def starts_for(robot: Robot, count: int, skip: int = 0) -> np.ndarray:
 def _starts(robot: Robot, count: int) -> np.ndarray:
     """(count, n, 3) starts spread over the limits: θ = θ_max √u, δ = 2π v - π (uniform over
     the bend-vector disc), each variable length uniform over its range (Halton points)."""
-    skip = 0
     segs = robot.segments
-    dims = sum(2 if s.type is SegmentType.CONTINUUM else 0 for s in segs) + sum(0 if s.fixed_length else 1 for s in segs)
-    u = _halton(count, max(dims, 1), skip)
+    u = _halton(count, max(variable_count(robot), 1))
     cfg = np.zeros((count, len(segs), 3))
     d = 0
     for i, s in enumerate(segs):
@@ -191,34 +188,16 @@ def solve_all(
         raise InputError(f"unknown rank {rank!r} (one of {', '.join(RANKS)})")
     if rank == "clearance" and obstacles is None:
         raise InputError("rank 'clearance' ranks solutions among obstacles: give obstacles=")
-    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not math.isfinite(margin):
-        raise InputError(f"margin must be a finite number, got {margin!r}", location="margin")
+    checked_margin(margin)
     arrays = arrays_of(robot)
     tol, _max_iter, method, code = check_options(tol, DEFAULT_MAX_ITER, "fabrikc", arrays.default_tol)
     kind = target_kind(direction, orientation)
     row = _target_row(position, direction, orientation)
     origin = initial_array(robot, initial)
-    params = pack_params(kind, tol, START_MAX_ITER, code, False)
-    found: list[np.ndarray] = []
-    infos: list[np.ndarray] = []
-    used = last_new = 0
     constraints = {TargetKind.POSITION.value: 3, TargetKind.DIRECTION.value: 5, TargetKind.POSE.value: 6}[kind]
     continuous = variable_count(robot) > constraints
-    while used < max_starts and not (continuous and len(found) >= FAMILY_SAMPLES * max_solutions):
-        k = min(START_ROUND, max_starts - used)
-        starts = starts_for(robot, k, used)
-        if used == 0:
-            starts[0] = origin
-        cfg = np.empty((k, robot.n_segments, 3))
-        info = np.empty((k, N_INFO))
-        with compile_notice("batch solver"):
-            solve_many(arrays.blob, np.repeat(row, k, axis=0), np.ascontiguousarray(starts), params, cfg, info, False)
-        new = _add_distinct(robot, found, infos, cfg, info, tol, used)
-        used += k
-        if new:
-            last_new = new
-        else:
-            break
+    params = pack_params(kind, tol, START_MAX_ITER, code, False)
+    found, infos, used, last_new = _search(robot, row, origin, params, max_starts, FAMILY_SAMPLES * max_solutions if continuous else None)
     every = np.array(found).reshape(-1, robot.n_segments, 3)
     clear = None
     keep = list(range(len(found)))
@@ -232,10 +211,36 @@ def solve_all(
     for i in order:
         result = SolveResult(robot, np.concatenate((infos[i], found[i].reshape(-1))), tol, method, False, kind != 0, kind == 2)
         if clear is not None:
-            d, seg, s, ob = clear[i]
-            result = ClearedResult(result, Clearance(float(d), int(seg), float(s), int(ob)), margin, result.iterations, result.restarts)
+            result = ClearedResult(result, Clearance.of_row(clear[i]), margin, result.iterations, result.restarts)
         results.append(result)
     return SolutionSet(robot, cfgs, tuple(results), continuous, rank, used, last_new, len(found) - len(keep))
+
+
+def _search(robot: Robot, row: np.ndarray, origin: np.ndarray, params: np.ndarray, max_starts: int,
+            enough: int | None) -> tuple[list[np.ndarray], list[np.ndarray], int, int]:
+    """Rounds of START_ROUND starts (the first of them ``origin``) solved in parallel until a round
+    finds no new distinct solution, ``max_starts`` are used, or (a family) ``enough`` are found.
+    Returns (solutions, their infos, starts used, the start number of the last new one)."""
+    arrays = arrays_of(robot)
+    tol = float(params[Param.TOL])
+    found: list[np.ndarray] = []
+    infos: list[np.ndarray] = []
+    used = last_new = 0
+    while used < max_starts and not (enough is not None and len(found) >= enough):
+        k = min(START_ROUND, max_starts - used)
+        starts = starts_for(robot, k, used)
+        if used == 0:
+            starts[0] = origin
+        cfg = np.empty((k, robot.n_segments, 3))
+        info = np.empty((k, N_INFO))
+        with compile_notice("batch solver"):
+            solve_many(arrays.blob, np.repeat(row, k, axis=0), np.ascontiguousarray(starts), params, cfg, info, False)
+        new = _add_distinct(robot, found, infos, cfg, info, tol, used)
+        used += k
+        if not new:
+            break
+        last_new = new
+    return found, infos, used, last_new
 
 
 def _target_row(position: Any, direction: Any, orientation: Any) -> np.ndarray:

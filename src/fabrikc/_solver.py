@@ -14,7 +14,7 @@ from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import SOLVE_PACKED
 from ._core.geometry import forward_frames
-from ._core.layout import Fault, fault_message
+from ._core.layout import Fault, TargetKind, fault_message
 from ._errors import InputError
 from ._model import Configuration, Robot
 from ._options import DEFAULT_MAX_ITER, Method, check_options
@@ -22,7 +22,8 @@ from ._orientation import agreed_direction, rotation_of
 from ._results import ForwardResult, SolveResult, UnreachableTarget
 from ._scene import Obstacle, Scene
 
-__all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "pose_floats", "raise_input_fault"]
+__all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "pose_floats", "target_kind", "target_values",
+           "raise_input_fault"]
 
 
 def _read3(value: Any, what: str) -> tuple[float, float, float]:
@@ -72,6 +73,22 @@ def pose_floats(position: npt.ArrayLike, direction: npt.ArrayLike | None, orient
         agreed_direction(direction, (r02, r12, r22))
     x, y, z, _zx, _zy, _zz = target_floats(position, None)
     return x, y, z, r02, r12, r22, r00, r10, r20
+
+
+def target_kind(directions: Any, orientations: Any) -> int:
+    """The TargetKind value of a target (or a batch's targets) with these directions and orientations."""
+    if orientations is not None:
+        return TargetKind.POSE.value
+    return TargetKind.POSITION.value if directions is None else TargetKind.DIRECTION.value
+
+
+def target_values(position: npt.ArrayLike, direction: npt.ArrayLike | None, orientation: npt.ArrayLike | None,
+                  method: str) -> tuple[tuple[float, ...], int]:
+    """The target as the kernels take it: nine floats [p*, ẑ*, x̂*] (zeros where not given:
+    :func:`target_floats`, :func:`pose_floats`) and its TargetKind value."""
+    if orientation is None:
+        return (*target_floats(position, direction), 0.0, 0.0, 0.0), target_kind(direction, None)
+    return pose_floats(position, direction, orientation, method), TargetKind.POSE.value
 
 
 def raise_input_fault(code: int, target: Sequence[float]) -> None:
@@ -129,6 +146,26 @@ def forward(robot: Robot, configuration: Configuration | Sequence[dict[str, Any]
     frames = forward_frames(arrays.table, arrays.base, cfg._rows)
     frames.setflags(write=False)
     return ForwardResult(frames)
+
+
+def _solved_among(robot: Robot, position: Any, direction: Any, among: tuple[Any, float, int, Prefer], options: dict[str, Any],
+                  strict: bool) -> SolveResult:
+    """``solve`` with ``obstacles=``: ``among`` is (obstacles, margin, seeds, prefer) (``_avoid``)."""
+    from ._avoid import solve_among
+
+    obstacles, margin, seeds, prefer = among
+    cleared = solve_among(robot, position, direction, obstacles, margin, seeds, options, prefer)
+    if strict and not cleared.converged:
+        raise UnreachableTarget(cleared, cleared.position_error)
+    return cleared
+
+
+def _raise_fault(robot: Robot, initial: Any, fault: int, target: Sequence[float]) -> None:
+    """Raise the error of a per-call entry's fault code (a start that is not finite as any
+    configuration that is not finite)."""
+    if fault == Fault.START_NOT_FINITE:
+        as_configuration(robot, initial)  # raises
+    raise_input_fault(fault, target)
 
 
 def solve(
@@ -189,23 +226,12 @@ def solve(
             ``"least_bend"`` the one of least Σθ², both over every seed within ``max_iter``.
     """
     if obstacles is not None:
-        from ._avoid import solve_among
-
-
         options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method, "history": history, "orientation": orientation}
-        cleared = solve_among(robot, position, direction, obstacles, margin, seeds, options, prefer)
-        if strict and not cleared.converged:
-            raise UnreachableTarget(cleared, cleared.position_error)
-        return cleared
+        return _solved_among(robot, position, direction, (obstacles, margin, seeds, prefer), options, strict)
     arrays = arrays_of(robot)
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
-    if orientation is None:
-        x, y, z, zx, zy, zz = target = target_floats(position, direction)
-        xx = xy = xz = 0.0
-        kind = 0 if direction is None else 1
-    else:
-        x, y, z, zx, zy, zz, xx, xy, xz = target = pose_floats(position, direction, orientation, method)
-        kind = 2
+    target, kind = target_values(position, direction, orientation, method)
+    x, y, z, zx, zy, zz, xx, xy, xz = target
     init = arrays.straight if initial is None else initial_array(robot, initial, check_finite=False)
     out = np.empty(arrays.out_size + (max_iter + 1 if history else 0))
     default = 1 if initial is None else 0
@@ -216,9 +242,7 @@ def solve(
         with compile_notice("solver"):
             fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
     if fault:
-        if fault == Fault.START_NOT_FINITE:
-            as_configuration(robot, initial)  # raises, as for any configuration that is not finite
-        raise_input_fault(fault, target)
+        _raise_fault(robot, initial, fault, target)
     result = SolveResult(robot, out, tol, method, history, kind != 0, kind == 2)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)

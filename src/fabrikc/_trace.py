@@ -16,7 +16,7 @@ from ._errors import InputError
 from ._model import Configuration, Robot
 from ._options import Method, check_options
 from ._results import SolveResult
-from ._solver import initial_array, pose_floats, raise_input_fault, target_floats
+from ._solver import initial_array, raise_input_fault, target_values
 
 __all__ = ["ChainSnapshot", "Trace", "trace"]
 
@@ -130,12 +130,8 @@ def trace(
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
     if method not in ("fabrikc", "paper"):
         raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
-    if orientation is None:
-        values = np.array([*target_floats(position, direction), 0.0, 0.0, 0.0])
-        kind = 0 if direction is None else 1
-    else:
-        values = np.array(pose_floats(position, direction, orientation, method))
-        kind = 2
+    target, kind = target_values(position, direction, orientation, method)
+    values = np.array(target)
     params = pack_params(kind, tol, max_iter, code, initial is None)
     init = initial_array(robot, initial)
     rows = np.zeros((2 * max_iter + 1, trace_width(arrays.m)))

@@ -26,7 +26,7 @@ from .paper import paper_space, solve_paper
 from .problem import Outputs, Problem, Records, problem_of, scaled_norm
 from .strategy import fabrikc_space, solve_fabrikc
 from .target import target_of
-from .vec3 import dot
+from .vec3 import cross, dot
 
 __all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target"]
 
@@ -75,7 +75,7 @@ def _rotation_angle(tip, target):
     = ẑ*, orthonormal): atan2(|vee(M - Mᵀ)|/2, (tr M - 1)/2), accurate near 0 and near π."""
     z = (target[3], target[4], target[5])
     x = (target[6], target[7], target[8])
-    y = (z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0])
+    y = cross(z, x)
     tx = (tip[0, 0], tip[1, 0], tip[2, 0])
     ty = (tip[0, 1], tip[1, 1], tip[2, 1])
     tz = (tip[0, 2], tip[1, 2], tip[2, 2])

@@ -8,9 +8,9 @@ exact; a step that would bend it past its limit is re-aimed with that limit as a
 fourth row, pulled back onto the limit along its gradient, and halved only if that fails.
 
 With a full-pose target the roll ψ about ẑ* (``target.roll_error``) is one more row, after
-the position's, weighted by the robot's reach (a radian the size of the robot): the phases
-meet p* and ẑ*, and the finish turns the shape along its self-motion onto the roll. Steps
-are then accepted on |[p - p*, reach·ψ]|, and the attempt ends when both the position
+the position's, weighted by ROLL_WEIGHT × the robot's reach: the phases meet p* and ẑ*,
+and the finish turns the shape along its self-motion onto the roll. Steps are then
+accepted on |[p - p*, ROLL_WEIGHT·reach·ψ]|, and the attempt ends when both the position
 and the roll (ROLL_TOL) are met.
 """
 
@@ -40,10 +40,12 @@ LAST_MARGIN = 1e-5
 #: tolerance does so in a few steps; one stuck in a local minimum on the limits would
 #: otherwise spend its whole step budget there).
 FINISH_WINDOW = 8
+FINISH_RHO = 0.5
 #: The roll's row is ROLL_WEIGHT·reach·ψ (a length, beside the position's rows).
 ROLL_WEIGHT = 0.3
+#: The first damping of a finish with a roll (1e-4 without): its first full step, which
+#: turns the shape along the self-motion, overshoots more often than a position step.
 ROLL_MU = 1e-2
-FINISH_RHO = 0.5
 
 
 class FinishWork(NamedTuple):
@@ -52,12 +54,12 @@ class FinishWork(NamedTuple):
     x: np.ndarray  # (nx,) the current point
     xt: np.ndarray  # (nx,) the trial point
     dx: np.ndarray  # (nx,) a step
-    f0: np.ndarray  # (5,) values at x: tip position, (ψ,) θ_last (row ``last_row``)
-    r: np.ndarray  # (5,) residual at x: tip - p*, (reach·ψ,) θ_last
-    r2: np.ndarray  # (5,) a trial's residual
-    jac: np.ndarray  # (5, nx) Jacobian of the values at x
-    use: np.ndarray  # (5, nx) the Jacobian a step is computed with (active set applied)
-    work: np.ndarray  # (max(5, nx), max(5, nx) + 1) the normal equations
+    f0: np.ndarray  # (w,) values at x: tip position, (ψ,) θ_last (row ``last_row``); w = 4, 5 with a roll
+    r: np.ndarray  # (w,) residual at x: tip - p*, (ROLL_WEIGHT·reach·ψ,) θ_last
+    r2: np.ndarray  # (w,) a trial's residual
+    jac: np.ndarray  # (w, nx) Jacobian of the values at x
+    use: np.ndarray  # (w, nx) the Jacobian a step is computed with (active set applied)
+    work: np.ndarray  # (max(w, nx), max(w, nx) + 1) the normal equations
 
 
 class FinishSpace(NamedTuple):
@@ -133,18 +135,13 @@ def finish(fs, ch, pb, max_steps, R, rec):
 
 @inlined_kernel
 def _goal_of(err, fw, tgt, scale, tol):
-    """The :func:`goal_error` at x, whose merit is err (the position error itself without a roll)."""
+    """The :func:`goal_error` at x, whose merit is err: err itself without a roll (the
+    position error), else from the residual fw.r at x."""
     if not tgt.has_roll:
         return err
-    return _goal_at(fw, tgt, scale, tol)
-
-
-@leaf_kernel
-def _goal_at(fw, tgt, scale, tol):
-    """The :func:`goal_error` of the residual at x."""
     r = fw.r
     pos = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    return goal_error(pos, r[3] / (ROLL_WEIGHT * scale) if tgt.has_roll else 0.0, tgt, tol)
+    return goal_error(pos, r[3] / (ROLL_WEIGHT * scale), tgt, tol)
 
 
 @inlined_kernel

@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 from ._jit import leaf_kernel
 from .layout import TargetKind
+from .vec3 import cross
 
 __all__ = ["Target", "Aim", "target_of", "aim_of", "roll_error"]
 
@@ -31,7 +32,7 @@ class Target(NamedTuple):
 
 class Aim(NamedTuple):
     """What the reaching phases place the tip on: p* and, with has_dir, ẑ* (the roll of a full
-    pose is the finish's). A bundle of its own so that the phases' arguments stay this small."""
+    pose is the finish's, so the phases are not given it)."""
 
     p: tuple[float, float, float]
     z: tuple[float, float, float]
@@ -50,8 +51,7 @@ def target_of(values, kind):
     (``entry.checked_target`` normalizes ẑ* and makes x̂* a unit vector normal to it)."""
     z = (values[3], values[4], values[5])
     x = (values[6], values[7], values[8])
-    y = (z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0])
-    return Target((values[0], values[1], values[2]), z, kind != TargetKind.POSITION.value, x, y, kind == TargetKind.POSE.value)
+    return Target((values[0], values[1], values[2]), z, kind != TargetKind.POSITION.value, x, cross(z, x), kind == TargetKind.POSE.value)
 
 
 @leaf_kernel
