@@ -223,6 +223,8 @@ def test_cli_solves_full_poses_and_every_solution(tmp_path, capsys, case1):
     every = json.loads(capsys.readouterr().out)
     assert every["count"] == len(every["solutions"]) >= 1 and every["continuous"] is False
     assert all(s["converged"] for s in every["solutions"])
+    assert main(["solve", robot_file, "--target", *map(str, p), "--orientation", *map(str, q), "--all", "--max-solutions", "1"]) == 0
+    assert json.loads(capsys.readouterr().out)["count"] == 1
     csv_file = tmp_path / "poses.csv"
     csv_file.write_text("x,y,z,qw,qx,qy,qz\n" + ",".join(map(str, [*p, *q])) + "\n")
     assert main(["solve", robot_file, "--targets", str(csv_file), "--format", "csv"]) == 0
@@ -293,3 +295,11 @@ def test_solve_all_among_obstacles_keeps_the_clear_solutions(capsys):
     obj = json.loads(capsys.readouterr().out)
     assert obj["count"] == len(among) and obj["in_collision"] == among.in_collision
     assert [s["clearance"]["distance"] for s in obj["solutions"]] == pytest.approx(distances)
+
+
+def test_trace_records_a_full_pose_solve(case1):
+    p, R = _pose_of(case1, np.random.default_rng(6))
+    rec = fabrikc.trace(case1, p, orientation=R)
+    assert rec.result.converged and rec.result.orientation_error <= 1e-6
+    _check(case1, rec.result, p, R)
+    assert np.allclose(rec.target_direction, R[:, 2]) and len(rec.snapshots) >= 3
