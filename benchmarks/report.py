@@ -201,12 +201,16 @@ def _path(res: dict[str, Any]) -> list[str]:
          "Smooth paths through random configurations (bending vectors and lengths interpolated, about 1 % of their ranges apart), "
          "from the path's first configuration, every waypoint from the previous solution in one compiled loop. Step: the change "
          "between consecutive solutions, L∞ in range-normalized bend-vector coordinates, against the path's own largest. Time: the "
-         "loop's wall time per waypoint (median of 5 runs). Goals: every waypoint solved, no jump, largest step at most 2× the "
-         "path's own, at most 10 µs per waypoint.\n",
-         "| robot | waypoints | success | jumps | largest step | path's own | ratio | µs per waypoint |", "|---|---|---|---|---|---|---|---|"]
+         "loop's wall time per waypoint (median of 5 runs, the call's Python around it included), and each waypoint's own time "
+         "inside the same compiled loop (a monotonic clock read around each waypoint's solve; the median of 5 runs of the path): "
+         "its median and p99 over the path. Goals: "
+         "every waypoint solved, no jump, largest step at most 2× the path's own, at most 10 µs median per waypoint.\n",
+         "| robot | waypoints | success | jumps | largest step | path's own | ratio | loop µs per waypoint | median µs | p99 µs |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
     for key, e in res["path"].items():
+        each = f"{e['us_median']:.1f} | {e['us_p99']:.1f}" if "us_median" in e else "– | –"
         L.append(f"| {key} | {e['waypoints']} | {e['success']:.4f} | {e['jumps']} | {e['largest_step']:.4f} | {e['path_largest_step']:.4f} | "
-                 f"{e['step_ratio']:.2f} | {e['us_per_waypoint']:.1f} |")
+                 f"{e['step_ratio']:.2f} | {e['us_per_waypoint']:.1f} | {each} |")
     return L + [""]
 
 

@@ -64,13 +64,89 @@ class PathRow:
     step_ratio: float
     us_per_waypoint: float
     runs_s: list[float]
+    us_median: float
+    us_p99: float
+
+
+def _clock():
+    """libc's clock_gettime, callable from compiled code (the loop below stamps each waypoint)."""
+    import ctypes
+
+    clock = ctypes.CDLL(None).clock_gettime
+    clock.argtypes = [ctypes.c_int, ctypes.c_void_p]
+    clock.restype = ctypes.c_int
+    return clock
+
+
+_TIMED_LOOP = None
+
+
+def _timed_loop():
+    """``solve_path``'s compiled loop (``_core.entry.solve_many``, chained: each waypoint from the
+    last converged solution) with a monotonic clock read before and after every waypoint's solve
+    (about 30 ns a reading): each waypoint's own time inside the loop. Compiled once, here only."""
+    global _TIMED_LOOP
+    if _TIMED_LOOP is None:
+        import numba
+
+        from fabrikc._core.entry import _solve_row
+        from fabrikc._core.layout import DIRECTION_TOL, Info, Param, read_blob
+        from fabrikc._core.problem import Outputs
+
+        clock = _clock()
+        monotonic = 1  # CLOCK_MONOTONIC
+
+        @numba.njit(error_model="numpy")
+        def loop(blob, targets, start, params, cfg_out, info_out, ns):
+            base, table = read_blob(blob)
+            hist = np.empty(0)
+            trace = np.empty((0, 1))
+            steps = np.empty((0, table.shape[0], 3))
+            current = start.copy()
+            given = params.copy()
+            tol = params[Param.TOL]
+            ts = np.zeros(2, dtype=np.int64)
+            for j in range(targets.shape[0]):
+                clock(monotonic, ts.ctypes.data)
+                t0 = ts[0] * 1_000_000_000 + ts[1]
+                _solve_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
+                clock(monotonic, ts.ctypes.data)
+                ns[j] = ts[0] * 1_000_000_000 + ts[1] - t0
+                info = info_out[j]
+                if info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0:
+                    current[:, :] = cfg_out[j]
+                    given[Param.DEFAULT_START] = 0.0
+
+        _TIMED_LOOP = loop
+    return _TIMED_LOOP
+
+
+def waypoint_times(robot, P, Z, start, rounds=5) -> tuple[np.ndarray, np.ndarray]:
+    """Each waypoint's own time (µs) inside the compiled loop of ``solve_path`` from ``start``
+    (:func:`_timed_loop`), the median of ``rounds`` runs of the whole path; and the loop's
+    configurations (the same as ``solve_path``'s, checked by the caller)."""
+    from fabrikc._batch import target_rows
+    from fabrikc._compiled import arrays_of
+    from fabrikc._core.layout import N_INFO, MethodCode, TargetKind, pack_params
+
+    arrays = arrays_of(robot)
+    rows = target_rows(P, Z, None)
+    params = pack_params(TargetKind.DIRECTION.value, arrays.default_tol, fabrikc.DEFAULT_MAX_ITER, MethodCode.FABRIKC.value, False)
+    cfg = np.empty((len(P), robot.n_segments, 3))
+    info = np.empty((len(P), N_INFO))
+    ns = np.zeros((rounds, len(P)), dtype=np.int64)
+    loop = _timed_loop()
+    for r in range(rounds):
+        loop(arrays.blob, rows, start, params, cfg, info, ns[r])
+    return 1e-3 * np.median(ns, axis=0), cfg
 
 
 def bench_path(n_waypoints, report) -> dict[str, PathRow]:
     """Smooth paths (1 % of the ranges apart) solved by ``solve_path`` from the path's first
     configuration: success (independent check), jumps (every one false: the path is smooth),
-    the largest step against the path's own, and the time per waypoint (one compiled loop over
-    the whole path: total time / waypoints, median of 5 runs)."""
+    the largest step against the path's own, the time per waypoint of the compiled loop over
+    the whole path (total time / waypoints, median of 5 runs), and each waypoint's own time
+    in that loop (:func:`waypoint_times`: its median and p99 over the path)."""
     out = {}
     robots = {"case1": fabrikc.load_robot(EXAMPLES / "case1.toml"), "case2": fabrikc.load_robot(EXAMPLES / "case2.toml"),
               "five-segment": five_segment_arm(), "nine-tendon": nine_tendon_arm()}
@@ -84,8 +160,12 @@ def bench_path(n_waypoints, report) -> dict[str, PathRow]:
         res = run.result
         ok = verified(robot, res.configurations, P, Z)
         own = float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())
+        each, timed_cfgs = waypoint_times(robot, P, Z, cfgs[0])
+        if not np.array_equal(timed_cfgs, res.configurations):
+            raise RuntimeError(f"path {name}: the timed loop's solutions differ from solve_path's")
         row = PathRow(len(P), float(ok.mean()), int(res.jump.sum()), float(res.step.max()), own, float(res.step.max()) / own,
-                      1e6 * run.median_s / len(P), run.runs_s)
+                      1e6 * run.median_s / len(P), run.runs_s, float(np.median(each)), float(np.percentile(each, 99)))
         out[name] = row
-        report(f"path {name}: success {row.success:.4f}, jumps {row.jumps}, step ratio {row.step_ratio:.2f}, {row.us_per_waypoint:.1f} us/waypoint")
+        report(f"path {name}: success {row.success:.4f}, jumps {row.jumps}, step ratio {row.step_ratio:.2f}, "
+               f"{row.us_per_waypoint:.1f} us/waypoint (loop), median {row.us_median:.1f}, p99 {row.us_p99:.1f}")
     return out

@@ -17,6 +17,7 @@ from numba import prange
 Array = np.ndarray  # the entries' annotations, for type checkers (numba types its arguments itself)
 
 from ._jit import entry_kernel, inlined_kernel, kernel, leaf_kernel, parallel_kernel
+from .arrays import copy2
 from .baselines import baseline_space, solve_baseline
 from .geometry import forward_frames
 from .chain import angles_from_chain, cfg_from_params, topology
@@ -313,7 +314,7 @@ def solve_many(blob: Array, targets: Array, starts: Array, params: Array, cfg_ou
         _solve_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
         info = info_out[j]
         if info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.ORI_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0:  # _options.is_converged
-            current[:, :] = cfg_out[j]
+            copy2(current, cfg_out[j])  # an element loop: a slice assignment here would be a parallel region per waypoint
             given[Param.DEFAULT_START] = 0.0
 
 
