@@ -281,3 +281,32 @@ def test_prefer_from_the_command_line(capsys):
         assert best["clearance"]["distance"] >= first["clearance"]["distance"] - 1e-12
     assert main(["solve", robot_file, "--target", "0", "0", "1", "--prefer", "least_bend"]) == 2
     assert capsys.readouterr().err == "fabrikc solve: --margin and --prefer go with --scene\n"
+
+
+def test_trace_among_obstacles_records_the_attempt_that_was_returned():
+    robot, scene, targets = _crsolver("cr4x", "octahedron", 25)
+    restarted = 0
+    for row in targets[:12]:
+        solved = fabrikc.solve(robot, row[:3], row[3:], obstacles=scene, tol=1e-5)
+        t = fabrikc.trace(robot, row[:3], row[3:], obstacles=scene, tol=1e-5)
+        r = t.result
+        assert r.converged == solved.converged and r.iterations == solved.iterations and r.restarts == solved.restarts
+        np.testing.assert_array_equal(r.configuration.as_array(), solved.configuration.as_array())
+        assert r.clearance == solved.clearance
+        assert sampled_clearance(robot, r.configuration, scene.obstacles) >= r.clearance.distance - 1e-12 >= -1e-12
+        # The record is one solve, from the attempt's start to the returned configuration.
+        start = r.attempt.start
+        if start is None:
+            assert np.all(t.steps[0][:, 0] == 0.0)  # the default start: straight
+        else:
+            np.testing.assert_allclose(t.steps[0], start, atol=1e-12)
+        np.testing.assert_allclose(t.steps[-1], r.configuration.as_array(), atol=1e-9)
+        restarted += start is not None
+    assert restarted >= 3  # the straight start collides on most of these: the record is a seed's
+
+
+def test_trace_among_obstacles_checks_its_method_and_margin(case1):
+    with pytest.raises(fabrikc.InputError, match="trace records the reaching phases: method must be 'fabrikc' or 'paper', got 'dls'"):
+        fabrikc.trace(case1, [40.0, 0.0, 90.0], obstacles=[Sphere([0, 0, 300], 1.0)], method="dls")
+    with pytest.raises(fabrikc.InputError, match="margin must be a finite number, got nan"):
+        fabrikc.trace(case1, [40.0, 0.0, 90.0], obstacles=[Sphere([0, 0, 300], 1.0)], margin=float("nan"))

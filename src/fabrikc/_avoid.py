@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -31,7 +32,7 @@ from ._results import IN_COLLISION, SolveResult
 from ._sampling import random_configurations
 from ._scene import Obstacle, Scene, as_scene
 
-__all__ = ["ClearedResult", "solve_among", "checked_margin", "DEFAULT_SEEDS", "Prefer", "PREFER"]
+__all__ = ["Attempt", "ClearedResult", "solve_among", "checked_margin", "DEFAULT_SEEDS", "Prefer", "PREFER"]
 
 #: How a solve among obstacles chooses among the clear solutions it finds.
 
@@ -46,19 +47,31 @@ BANK = 4096
 _SEED = 20261217  # the bank is the same for every call: a query's answer is repeatable
 
 
+@dataclass(frozen=True)
+class Attempt:
+    """The solve among a search's attempts whose solution was returned: its start (``None``:
+    the caller's own ``initial``) and the iterations it was given. Solving again from there
+    gives that solution again (``trace(obstacles=)`` records it so)."""
+
+    start: np.ndarray | None
+    max_iter: int
+
+
 class ClearedResult(SolveResult):
     """A :class:`SolveResult` among obstacles: ``converged`` also requires
     ``clearance.distance >= margin``, and ``reason`` is "in collision" when the tip meets the
     target but the body does not clear the scene."""
 
-    __slots__ = ("_clearance", "_margin")
+    __slots__ = ("_clearance", "_margin", "_attempt")
 
-    def __init__(self, base: SolveResult, clear: Clearance, margin: float, iterations: int, restarts: int) -> None:
+    def __init__(self, base: SolveResult, clear: Clearance, margin: float, iterations: int, restarts: int,
+                 attempt: Attempt | None = None) -> None:
         out = base._out.copy()
         out[Info.ITER], out[Info.RESTARTS] = iterations, restarts
         super().__init__(base._robot, out, base._tol, base._method, base._has_history, base._has_dir, base._has_pose)
         self._clearance = clear
         self._margin = margin
+        self._attempt = attempt
 
     @property
     def clearance(self) -> Clearance:
@@ -68,6 +81,11 @@ class ClearedResult(SolveResult):
     def margin(self) -> float:
         """The clearance the body was required to keep, robot units."""
         return self._margin
+
+    @property
+    def attempt(self) -> Attempt:
+        """The attempt of the search whose solution this is (its start and its iterations)."""
+        return self._attempt if self._attempt is not None else Attempt(None, self.iterations)
 
     @property
     def converged(self) -> bool:
@@ -102,14 +120,15 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     budget = int(options.pop("max_iter"))
     result = solve(robot, position, direction, max_iter=budget, **options)
     used, restarts = result.iterations, result.restarts
-    best, best_clear = result, clearance(robot, result.configuration, scene)
-    chosen: tuple[float, SolveResult, Clearance] | None = None  # (the preference's cost, the solution, its clearance)
+    first = Attempt(None, budget)
+    best, best_clear, best_attempt = result, clearance(robot, result.configuration, scene), first
+    chosen: tuple[float, SolveResult, Clearance, Attempt] | None = None  # (the preference's cost, the solution, its clearance, its attempt)
     if result.converged and best_clear.distance >= margin:
-        chosen = (_cost(prefer, result, best_clear), result, best_clear)
+        chosen = (_cost(prefer, result, best_clear), result, best_clear, first)
         if prefer == "start":
-            return ClearedResult(result, best_clear, margin, used, restarts)
+            return ClearedResult(result, best_clear, margin, used, restarts, first)
     if result.reason in ("beyond reach", "outside the bending limits"):
-        return ClearedResult(best, best_clear, margin, used, restarts)
+        return ClearedResult(best, best_clear, margin, used, restarts, first)
     options.pop("initial", None)
     best_converged = result.converged
     aim = direction
@@ -118,22 +137,23 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     for start in _nearest_clear_seeds(robot, scene, position, aim, margin, seeds):
         if used >= budget:
             break
-        trial = solve(robot, position, direction, initial=start, max_iter=min(budget - used, SEED_MAX_ITER), **options)
+        attempt = Attempt(start, min(budget - used, SEED_MAX_ITER))
+        trial = solve(robot, position, direction, initial=start, max_iter=attempt.max_iter, **options)
         used, restarts = used + trial.iterations, restarts + trial.restarts + 1
         if not trial.converged:
             continue
         clear = clearance(robot, trial.configuration, scene)
         if clear.distance >= margin:
             if prefer == "start":
-                return ClearedResult(trial, clear, margin, used, restarts)
+                return ClearedResult(trial, clear, margin, used, restarts, attempt)
             cost = _cost(prefer, trial, clear)
             if chosen is None or cost < chosen[0]:
-                chosen = (cost, trial, clear)
+                chosen = (cost, trial, clear, attempt)
         elif not best_converged or clear.distance > best_clear.distance:
-            best, best_clear, best_converged = trial, clear, True
+            best, best_clear, best_converged, best_attempt = trial, clear, True, attempt
     if chosen is not None:
-        return ClearedResult(chosen[1], chosen[2], margin, used, restarts)
-    return ClearedResult(best, best_clear, margin, used, restarts)
+        return ClearedResult(chosen[1], chosen[2], margin, used, restarts, chosen[3])
+    return ClearedResult(best, best_clear, margin, used, restarts, best_attempt)
 
 
 def checked_margin(margin: Any) -> float:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
+from ._avoid import DEFAULT_SEEDS, ClearedResult, solve_among
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import snapshot_configurations, trace_one
@@ -16,6 +18,7 @@ from ._errors import InputError
 from ._model import Configuration, Robot
 from ._options import Method, check_options
 from ._results import SolveResult
+from ._scene import Obstacle, Scene
 from ._solver import initial_array, raise_input_fault, target_values
 
 __all__ = ["ChainSnapshot", "Trace", "trace"]
@@ -119,13 +122,25 @@ def trace(
     max_iter: int = 200,
     method: Method = "fabrikc",
     orientation: npt.ArrayLike | None = None,
+    obstacles: Scene | Sequence[Obstacle] | None = None,
+    margin: float = 0.0,
+    seeds: int = DEFAULT_SEEDS,
 ) -> Trace:
     """Solve like :func:`solve` and record the joint chain after every reaching phase.
 
     The joint chain is recorded after every reaching phase (the methods ``"fabrikc"`` and
     ``"paper"``: ``snapshots``), the configuration and the error after every iteration,
     the Gauss–Newton and escape iterations included (``steps``, ``result.history``).
+
+    With ``obstacles`` (and ``margin``, ``seeds``, as for :func:`solve`) the search among
+    them runs as :func:`solve` runs it, and the record is that of its attempt whose solution is
+    returned: from the caller's start, or from the seed it restarted from (the record's first
+    step). ``result`` is the search's (a clearance, "in collision"), its iterations and
+    restarts those of the whole search.
     """
+    if obstacles is not None:
+        return _traced_among(robot, (position, direction, orientation), (obstacles, margin, seeds),
+                             {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method})
     arrays = arrays_of(robot)
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
     if method not in ("fabrikc", "paper"):
@@ -152,3 +167,19 @@ def trace(
     step_cfgs = steps[:n_hist]
     step_cfgs.setflags(write=False)
     return Trace(robot, result, tuple(snapshots), values[0:3].copy(), target_dir, step_cfgs)
+
+
+def _traced_among(robot: Robot, goal: tuple[Any, Any, Any], among: tuple[Any, float, int], options: dict[str, Any]) -> Trace:
+    """``trace`` with obstacles: the search (``_avoid.solve_among``), then its returned attempt
+    traced from its start with its iterations (the same solve, so the same solution)."""
+    position, direction, orientation = goal
+    obstacles, margin, seeds = among
+    if options["method"] not in ("fabrikc", "paper"):
+        raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {options['method']!r}")
+    cleared = solve_among(robot, position, direction, obstacles, margin, seeds, {**options, "orientation": orientation})
+    attempt = cleared.attempt
+    start = options["initial"] if attempt.start is None else attempt.start
+    traced = trace(robot, position, direction, initial=start, tol=options["tol"], max_iter=attempt.max_iter,
+                   method=options["method"], orientation=orientation)
+    result = ClearedResult(traced.result, cleared.clearance, cleared.margin, cleared.iterations, cleared.restarts, attempt)
+    return replace(traced, result=result)
