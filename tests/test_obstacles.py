@@ -310,3 +310,41 @@ def test_trace_among_obstacles_checks_its_method_and_margin(case1):
         fabrikc.trace(case1, [40.0, 0.0, 90.0], obstacles=[Sphere([0, 0, 300], 1.0)], method="dls")
     with pytest.raises(fabrikc.InputError, match="margin must be a finite number, got nan"):
         fabrikc.trace(case1, [40.0, 0.0, 90.0], obstacles=[Sphere([0, 0, 300], 1.0)], margin=float("nan"))
+
+
+@pytest.mark.parametrize("fmt", ["jsonl", "csv"])
+def test_a_targets_file_among_obstacles_streams_through_the_batch(tmp_path, capsys, fmt):
+    robot, scene, targets = _crsolver("cr4", "octahedron", 12)
+    path = tmp_path / "t.csv"
+    path.write_text("x,y,z,dx,dy,dz\n" + "".join(",".join(repr(float(v)) for v in row[:6]) + "\n" for row in targets))
+    args = ["solve", str(CRSOLVER / "robots" / "cr4.toml"), "--targets", str(path), "--scene", str(CRSOLVER / "scenes" / "octahedron.toml"),
+            "--tol", "1e-5", "--format", fmt]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    if fmt == "csv":
+        lines = captured.out.splitlines()
+        assert lines[0].endswith(",clearance,clearance_segment,clearance_s,clearance_obstacle")
+        rows = [dict(zip(lines[0].split(","), line.split(","))) for line in lines[1:]]
+        got = [(r["converged"] == "true", float(r["clearance"]), int(r["clearance_segment"]), float(r["clearance_s"]), int(r["clearance_obstacle"]))
+               for r in rows]
+    else:
+        objs = [json.loads(line) for line in captured.out.splitlines()]
+        got = [(o["converged"], o["clearance"]["distance"], o["clearance"]["segment"], o["clearance"]["s"], o["clearance"]["obstacle"]) for o in objs]
+    assert len(got) == len(targets)
+    for row, (conv, d, seg, s, ob) in zip(targets, got):
+        one = fabrikc.solve(robot, row[:3], row[3:], obstacles=scene, tol=1e-5)
+        c = one.clearance
+        assert (conv, d, seg, s, ob) == (one.converged, c.distance, c.segment, pytest.approx(c.s, abs=1e-15), c.obstacle)
+    assert f"fabrikc: {len(targets)} rows, {sum(g[0] for g in got)} converged" in captured.err
+
+
+def test_a_targets_file_among_obstacles_names_what_does_not_go_with_it(tmp_path, capsys):
+    path = tmp_path / "t.csv"
+    path.write_text("x,y,z\n0.5,0.5,1.0\n")
+    base = ["solve", str(CRSOLVER / "robots" / "cr4.toml"), "--targets", str(path), "--scene", str(CRSOLVER / "scenes" / "octahedron.toml")]
+    assert main(base + ["--prefer", "clearance", "--format", "csv"]) == 2
+    assert "fabrikc solve: --prefer with --targets is solved row by row, in JSON Lines (--format jsonl)" in capsys.readouterr().err
+    assert main(base + ["--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert "fabrikc solve: --scene with --targets is solved here, not on a cluster (--scheduler)" in capsys.readouterr().err
+    assert main(base + ["--prefer", "clearance"]) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[0])["clearance"]["distance"] is not None

@@ -19,7 +19,7 @@ from ._cluster_cli import connect, solved_on_cluster
 from ._io import load_actuation, load_configuration, load_robot
 from ._scene import load_scene
 from ._model import Robot
-from ._output import Extra, dumps, summary_line
+from ._output import CLEARANCE_COLUMNS, Extra, dumps, summary_line
 from ._path import solve_path
 from ._results import BatchResult
 from ._stream import OUTPUT_CHUNK, Progress, solved_locally, stream_rows
@@ -47,8 +47,10 @@ def solve_cmd(args: argparse.Namespace, out: TextIO) -> int:
         raise UsageError("fabrikc solve: --margin and --prefer go with --scene")
     if args.targets is not None:
         all_options_unused(args, "solve")
-        if args.scene is not None and (args.format != "jsonl" or args.scheduler is not None):
-            raise UsageError("fabrikc solve: --scene with --targets is solved here, row by row, in JSON Lines (--format jsonl)")
+        if args.scene is not None and args.scheduler is not None:
+            raise UsageError("fabrikc solve: --scene with --targets is solved here, not on a cluster (--scheduler)")
+        if args.scene is not None and args.prefer != "start" and args.format != "jsonl":
+            raise UsageError("fabrikc solve: --prefer with --targets is solved row by row, in JSON Lines (--format jsonl)")
         if args.direction is not None or args.orientation is not None:
             raise UsageError("fabrikc solve: --direction and --orientation go with --target; a CSV carries its own")
         if args.history and args.format != "jsonl":
@@ -84,7 +86,7 @@ def _solve_all_cmd(args: argparse.Namespace, robot: Robot, options: dict[str, An
 
 
 def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dict[str, Any], args: argparse.Namespace, sink: BinaryIO) -> int:
-    if args.history or "obstacles" in options:  # histories and obstacles: the one-target solver, row by row
+    if args.history or options.get("prefer", "start") != "start":  # histories and preferences: the one-target solver, row by row
         if targets.rows == 0:
             sys.stderr.write(f"fabrikc: {name}: a header and no rows: nothing to solve\n")
             return EXIT_OK
@@ -105,10 +107,13 @@ def _solve_file(robot: Robot, targets: ValidatedTargets, name: str, options: dic
             stream_rows(robot, targets, name, args.format, args.degrees, sink, solved)
         return EXIT_OK
 
-    def solve_chunk(chunk: TargetChunk) -> tuple[BatchResult, Extra]:
-        return solve_batch(robot, chunk.positions, chunk.directions, orientations=chunk.orientations, **options), ()
+    batch_options = {k: v for k, v in options.items() if k != "prefer"}  # "start" here: the batch's own choice
 
-    stream_rows(robot, targets, name, args.format, args.degrees, sink, solved_locally(targets, solve_chunk))
+    def solve_chunk(chunk: TargetChunk) -> tuple[BatchResult, Extra]:
+        return solve_batch(robot, chunk.positions, chunk.directions, orientations=chunk.orientations, **batch_options), ()
+
+    columns = CLEARANCE_COLUMNS if "obstacles" in options else ()
+    stream_rows(robot, targets, name, args.format, args.degrees, sink, solved_locally(targets, solve_chunk), columns)
     return EXIT_OK
 
 

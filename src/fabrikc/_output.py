@@ -20,7 +20,8 @@ from ._errors import FabrikcError
 from ._model import Robot, SegmentType
 from ._orientation import quaternions_of
 from ._core.layout import UNREACHABLE_REASONS
-from ._results import BatchResult
+from ._clearance import Clearance
+from ._results import IN_COLLISION, BatchResult
 
 __all__ = ["Format", "FORMATS", "csv_header", "csv_chunk", "jsonl_chunk", "dumps", "summary_line"]
 
@@ -72,6 +73,8 @@ def _flags(batch: BatchResult) -> tuple[list[bytes], list[bytes], list[bytes]]:
     codes = batch.unreachable.astype(np.int64)
     reasons = _REASON_TEXT[codes]
     reasons[batch.converged] = b""
+    if batch.in_collision is not None:
+        reasons[batch.in_collision] = IN_COLLISION.encode()
     return yes_no[batch.converged.astype(np.int64)].tolist(), yes_no[batch.within_limits.astype(np.int64)].tolist(), reasons.tolist()
 
 
@@ -99,12 +102,26 @@ def csv_header(robot: Robot, degrees: bool, extra: Sequence[str] = ()) -> bytes:
     return (",".join([*cols, *extra]) + "\n").encode()
 
 
+#: The CSV columns of a batch solved among obstacles (``BatchResult.clearance``), after the
+#: actuation's: the body's least clearance and where it is (empty cells where there is none).
+CLEARANCE_COLUMNS = ("clearance", "clearance_segment", "clearance_s", "clearance_obstacle")
+
+
+def _clearance_text(c: Clearance) -> bytes:
+    """The CLEARANCE_COLUMNS cells of one clearance."""
+    cells = c.to_dict()
+    return b",".join(b"" if v is None else orjson.dumps(v) for v in (cells["distance"], cells["segment"], cells["s"], cells["obstacle"]))
+
+
 def _extra_cells(batch: BatchResult, extra: Extra) -> list[bytes] | None:
-    """Per row, the text of the actuation (robot with tendons) and the extra columns, or None."""
+    """Per row, the text of the actuation (robot with tendons), the clearance (among
+    obstacles: CLEARANCE_COLUMNS) and the extra columns, or None."""
     blocks = []
     if batch.robot.has_tendons:
         act = actuation(batch.robot, batch.configurations)
         blocks.append(_lines(np.column_stack([act.tendons, act.feeds])))
+    if batch.clearance is not None:
+        blocks.append([_clearance_text(Clearance.of_row(row)) for row in batch.clearance])
     for _name, values in extra:
         blocks.append(_bool_text(values) if values.dtype == bool else _lines(np.asarray(values, dtype=float)[:, None]))
     if not blocks:
@@ -161,7 +178,8 @@ def _jsonl_template(robot: Robot, method: str, degrees: bool) -> list[bytes]:
 
 def _extra_json(batch: BatchResult, extra: Extra) -> list[bytes] | None:
     """Per row, the JSON members after the solution object's own (``"actuation"`` of a robot
-    with tendons, then ``extra``), each row's text starting with a comma; or None."""
+    with tendons, ``"clearance"`` among obstacles, then ``extra``), each row's text starting
+    with a comma; or None."""
     parts = []
     if batch.robot.has_tendons:
         act = actuation(batch.robot, batch.configurations)
@@ -174,6 +192,8 @@ def _extra_json(batch: BatchResult, extra: Extra) -> list[bytes] | None:
                 per[k].append(v)
             rows.append(b',"actuation":' + orjson.dumps({"tendons": per, "feeds": feeds}))
         parts.append(rows)
+    if batch.clearance is not None:
+        parts.append([b',"clearance":' + orjson.dumps(Clearance.of_row(row).to_dict()) for row in batch.clearance])
     for name, values in extra:
         text = _bool_text(values) if values.dtype == bool else _lines(np.asarray(values, dtype=float)[:, None])
         key = b',"' + name.encode() + b'":'
