@@ -197,19 +197,35 @@ def _bank_clearances(robot: Robot, scene: Scene) -> np.ndarray:
     return distances
 
 
+def _clear_bank(robot: Robot, scene: Scene, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """The bank's configurations that clear an all-sphere scene by ``margin`` (their indices
+    (k,)) and their tip poses as contiguous columns (6, k), kept on the robot for the last
+    scene and margin it met (a control loop among fixed obstacles picks seeds from them often)."""
+    kept = robot._derived.get("clear_bank")
+    if kept is not None and kept[0] is scene and kept[1] == margin:
+        return kept[2], kept[3]
+    clear = np.flatnonzero(_bank_clearances(robot, scene) >= margin)
+    columns = np.ascontiguousarray(_seed_bank(robot)[1][clear].T)
+    robot._derived["clear_bank"] = (scene, margin, clear, columns)
+    return clear, columns
+
+
 def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: Any, margin: float, count: int) -> Iterator[np.ndarray]:
     """Up to ``count`` bank configurations, nearest the target first (a full pose: by its position
     and direction, the roll left to the finish), whose bodies clear the scene."""
     cfgs, tips = _seed_bank(robot)
+    spheres_only = len(scene.spheres()[0]) == len(scene.obstacles)
+    index, cols = _clear_bank(robot, scene, margin) if spheres_only else (np.arange(len(cfgs)), tips.T)
     p = np.asarray(position, dtype=float)
-    score = np.einsum("ij,ij->i", tips[:, :3] - p, tips[:, :3] - p) / robot.reach**2
+    # Column by column: a reduction over rows of three costs ten times more on the whole bank.
+    d0, d1, d2 = cols[0] - p[0], cols[1] - p[1], cols[2] - p[2]
+    score = (d0 * d0 + d1 * d1 + d2 * d2) / robot.reach**2
     if direction is not None:
         z = np.asarray(direction, dtype=float)
-        score += 1.0 - tips[:, 3:] @ (z / np.linalg.norm(z))  # a quarter turn off weighs as a reach away
-    if len(scene.spheres()[0]) == len(scene.obstacles):
-        clear = np.flatnonzero(_bank_clearances(robot, scene) >= margin)
-        nearest = clear[np.argsort(score[clear])[:count]]
-        yield from (cfgs[k] for k in nearest)
+        z = z / np.linalg.norm(z)
+        score += 1.0 - (cols[3] * z[0] + cols[4] * z[1] + cols[5] * z[2])  # a quarter turn off weighs as a reach away
+    if spheres_only:
+        yield from (cfgs[k] for k in index[_smallest(score, count)])
         return
     given = 0  # other obstacles: the numpy clearance, seed by seed, nearest first
     for k in np.argsort(score):
@@ -218,6 +234,17 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: A
         if clearance(robot, Configuration._trusted(robot, cfgs[k]), scene).distance >= margin:
             given += 1
             yield cfgs[k]
+
+
+def _smallest(values: np.ndarray, count: int) -> np.ndarray:
+    """Indices of the ``count`` smallest values, smallest first (a partition, then a sort of
+    those only: the whole bank's sort cost more than the solves it orders)."""
+    if count <= 0 or values.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    if count < values.size:
+        part = np.argpartition(values, count - 1)[:count]
+        return part[np.argsort(values[part], kind="stable")]
+    return np.argsort(values, kind="stable")
 
 
 def clear_batch(robot: Robot, targets: np.ndarray, kind: int, cfg: np.ndarray, info: np.ndarray, tol: float,
