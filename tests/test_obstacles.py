@@ -348,3 +348,9 @@ def test_a_targets_file_among_obstacles_names_what_does_not_go_with_it(tmp_path,
     assert "fabrikc solve: --scene with --targets is solved here, not on a cluster (--scheduler)" in capsys.readouterr().err
     assert main(base + ["--prefer", "clearance"]) == 0
     assert json.loads(capsys.readouterr().out.splitlines()[0])["clearance"]["distance"] is not None
+    assert main(base + ["--margin", "5", "--format", "csv"]) == 0  # five metres of clearance: none
+    out, err = capsys.readouterr()
+    header, line = out.splitlines()
+    row = dict(zip(header.split(","), line.split(",")))
+    assert row["converged"] == "false" and row["reason"] == "in collision" and float(row["clearance"]) < 5.0
+    assert err.strip() == "fabrikc: 1 rows, 0 converged, in collision: 1"
