@@ -4,8 +4,10 @@ A first step toward obstacle-aware FABRIKc: the reaching phases and the finish d
 the obstacles. What knows about them is the acceptance and the restarts. The solve from the
 caller's start is accepted if its body clears the scene by ``margin``. Otherwise the solver
 restarts from the robot's seed bank (``BANK`` random configurations inside the limits, the
-same for every call, with their tip poses, built once per robot): the ``seeds`` whose tips lie
-nearest the target, the target's direction counted too, and whose bodies clear the scene. A
+same for every call, with their tip poses, built once per robot; among spheres grown to up to
+MAX_BLOCKS times that until ``seeds`` of them clear the scene): the ``seeds`` whose tips lie
+nearest the target, the target's direction counted too, and whose bodies clear the scene. The
+solve from the caller's start may use FIRST_SHARE of ``max_iter`` when seeds follow it. A
 start bent and near the target goes straight to the finish (``solve``'s rule), so it lands on
 a solution near itself, clear as it is. All within the one ``max_iter`` budget; a query whose
 every converged solution collides ends as "in collision" with the one of most clearance.
@@ -37,13 +39,19 @@ __all__ = ["Attempt", "ClearedResult", "solve_among", "checked_margin", "DEFAULT
 #: How a solve among obstacles chooses among the clear solutions it finds.
 
 #: Restarts tried after the caller's start when its solution collides.
-DEFAULT_SEEDS = 64
+DEFAULT_SEEDS = 256
+#: The share of ``max_iter`` the solve from the caller's start may use when seeds follow it: a
+#: start that has not converged by then is caught on the limits (random reachable targets
+#: converge in p99 8–11 iterations), and seeds near the target do better with the rest.
+FIRST_SHARE = 0.25
 #: The iterations a restart from the bank may use: a start near the target converges in a few
 #: (random reachable targets: p99 8–11 from the straight start), and one that does not should
 #: leave the budget to the next seeds.
 SEED_MAX_ITER = 50
-#: Configurations in a robot's seed bank.
+#: Configurations in a block of a robot's seed bank.
 BANK = 4096
+#: The most blocks the bank grows to in a cluttered scene (``_clear_bank``).
+MAX_BLOCKS = 16
 _SEED = 20261217  # the bank is the same for every call: a query's answer is repeatable
 
 
@@ -118,9 +126,9 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         raise InputError(f"prefer must be one of {', '.join(PREFER)}, got {prefer!r}", location="prefer")
     scene = as_scene(obstacles, robot.units)
     budget = int(options.pop("max_iter"))
-    result = solve(robot, position, direction, max_iter=budget, **options)
+    first = Attempt(None, budget if seeds == 0 else max(int(FIRST_SHARE * budget), min(budget, SEED_MAX_ITER)))
+    result = solve(robot, position, direction, max_iter=first.max_iter, **options)
     used, restarts = result.iterations, result.restarts
-    first = Attempt(None, budget)
     best, best_clear, best_attempt = result, clearance(robot, result.configuration, scene), first
     chosen: tuple[float, SolveResult, Clearance, Attempt] | None = None  # (the preference's cost, the solution, its clearance, its attempt)
     if result.converged and best_clear.distance >= margin:
@@ -170,52 +178,73 @@ def _cost(prefer: Prefer, result: SolveResult, clear: Clearance) -> float:
     return float(np.sum(result.configuration.theta**2))  # least_bend (start never compares)
 
 
-def _seed_bank(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """The robot's seed bank: configurations (BANK, n, 3) and their tip poses (BANK, 6)."""
-    bank = robot._derived.get("seed_bank")
-    if bank is None:
-        cfgs = random_configurations(robot, BANK, np.random.default_rng(_SEED))
+def _bank_block(robot: Robot, b: int) -> tuple[np.ndarray, np.ndarray]:
+    """Block ``b`` of the robot's seed bank: BANK configurations (BANK, n, 3) inside the limits,
+    random but the same for every call (block 0 is the bank of a scene with room), and their
+    tip poses (BANK, 6), kept on the robot."""
+    blocks: list[tuple[np.ndarray, np.ndarray]] = robot._derived.setdefault("seed_blocks", [])
+    while len(blocks) <= b:
+        cfgs = random_configurations(robot, BANK, np.random.default_rng(_SEED + len(blocks)))
         tips = np.empty((BANK, 6))
         forward_tips(arrays_of(robot).blob, cfgs, tips)
         cfgs.setflags(write=False)  # the same array type as a Configuration's rows: one compiled clearance
         tips.setflags(write=False)
-        bank = (cfgs, tips)
-        robot._derived["seed_bank"] = bank
-    return bank
+        blocks.append((cfgs, tips))
+    return blocks[b]
 
 
-def _bank_clearances(robot: Robot, scene: Scene) -> np.ndarray:
-    """The clearance of every bank configuration to the scene's spheres (BANK,), kept on the
-    robot for the last scene it met (a control loop among fixed obstacles checks the bank once)."""
+def _seed_bank(robot: Robot, count: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``count`` blocks of the seed bank, configurations and tip poses, kept joined."""
+    kept = robot._derived.get("seed_bank")
+    if kept is None or kept[0] != count:
+        parts = [_bank_block(robot, b) for b in range(count)]
+        joined = (np.concatenate([c for c, _t in parts]), np.concatenate([t for _c, t in parts])) if count > 1 else parts[0]
+        kept = (count, *joined)
+        robot._derived["seed_bank"] = kept
+    return kept[1], kept[2]
+
+
+def _bank_clearances(robot: Robot, scene: Scene, count: int) -> np.ndarray:
+    """The clearance of the first ``count`` blocks' configurations to the scene's spheres
+    (count·BANK,), kept on the robot for the last scene it met (a control loop among fixed
+    obstacles checks the bank once)."""
     kept = robot._derived.get("bank_clearances")
-    if kept is not None and kept[0] is scene:
-        known: np.ndarray = kept[1]
-        return known
-    distances = clearance_rows(robot, _seed_bank(robot)[0], scene)[:, 0].copy()
-    distances.setflags(write=False)
-    robot._derived["bank_clearances"] = (scene, distances)
-    return distances
+    if kept is None or kept[0] is not scene:
+        kept = (scene, [])
+        robot._derived["bank_clearances"] = kept
+    per_block: list[np.ndarray] = kept[1]
+    while len(per_block) < count:
+        per_block.append(clearance_rows(robot, _bank_block(robot, len(per_block))[0], scene)[:, 0].copy())
+    return np.concatenate(per_block[:count]) if count > 1 else per_block[0]
 
 
-def _clear_bank(robot: Robot, scene: Scene, margin: float) -> tuple[np.ndarray, np.ndarray]:
-    """The bank's configurations that clear an all-sphere scene by ``margin`` (their indices
-    (k,)) and their tip poses as contiguous columns (6, k), kept on the robot for the last
-    scene and margin it met (a control loop among fixed obstacles picks seeds from them often)."""
+def _clear_bank(robot: Robot, scene: Scene, margin: float, want: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The bank's configurations that clear an all-sphere scene by ``margin`` and their tip poses
+    as contiguous columns (6, k). The bank grows, doubling up to MAX_BLOCKS blocks, until it has
+    ``want`` of them (a cluttered scene leaves few of the first block clear). Kept on the robot
+    for the last scene, margin and want it met."""
     kept = robot._derived.get("clear_bank")
-    if kept is not None and kept[0] is scene and kept[1] == margin:
-        return kept[2], kept[3]
-    clear = np.flatnonzero(_bank_clearances(robot, scene) >= margin)
-    columns = np.ascontiguousarray(_seed_bank(robot)[1][clear].T)
-    robot._derived["clear_bank"] = (scene, margin, clear, columns)
-    return clear, columns
+    if kept is not None and kept[0] is scene and kept[1] == margin and kept[2] == want:
+        return kept[3], kept[4], kept[5]
+    count = 1
+    clear = np.flatnonzero(_bank_clearances(robot, scene, count) >= margin)
+    while clear.size < want and count < MAX_BLOCKS:
+        count = min(2 * count, MAX_BLOCKS)
+        clear = np.flatnonzero(_bank_clearances(robot, scene, count) >= margin)
+    cfgs, tips = _seed_bank(robot, count)
+    chosen = cfgs[clear]
+    columns = np.ascontiguousarray(tips[clear].T)
+    robot._derived["clear_bank"] = (scene, margin, want, chosen, columns, clear)
+    return chosen, columns, clear
 
 
 def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: Any, margin: float, count: int) -> Iterator[np.ndarray]:
     """Up to ``count`` bank configurations, nearest the target first (a full pose: by its position
     and direction, the roll left to the finish), whose bodies clear the scene."""
-    cfgs, tips = _seed_bank(robot)
     spheres_only = len(scene.spheres()[0]) == len(scene.obstacles)
-    index, cols = _clear_bank(robot, scene, margin) if spheres_only else (np.arange(len(cfgs)), tips.T)
+    cfgs, cols, _index = _clear_bank(robot, scene, margin, count) if spheres_only else (*_seed_bank(robot), None)
+    if not spheres_only:
+        cols = cols.T
     p = np.asarray(position, dtype=float)
     # Column by column: a reduction over rows of three costs ten times more on the whole bank.
     d0, d1, d2 = cols[0] - p[0], cols[1] - p[1], cols[2] - p[2]
@@ -225,7 +254,7 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: A
         z = z / np.linalg.norm(z)
         score += 1.0 - (cols[3] * z[0] + cols[4] * z[1] + cols[5] * z[2])  # a quarter turn off weighs as a reach away
     if spheres_only:
-        yield from (cfgs[k] for k in index[_smallest(score, count)])
+        yield from (cfgs[k] for k in _smallest(score, count))
         return
     given = 0  # other obstacles: the numpy clearance, seed by seed, nearest first
     for k in np.argsort(score):
