@@ -354,3 +354,16 @@ def test_a_targets_file_among_obstacles_names_what_does_not_go_with_it(tmp_path,
     row = dict(zip(header.split(","), line.split(",")))
     assert row["converged"] == "false" and row["reason"] == "in collision" and float(row["clearance"]) < 5.0
     assert err.strip() == "fabrikc: 1 rows, 0 converged, in collision: 1"
+
+
+def test_the_seed_bank_grows_in_clutter_until_enough_seeds_clear_it():
+    from fabrikc._avoid import BANK, _nearest_clear_seeds
+
+    robot, scene, targets = _crsolver("cr3", "octahedron", 1)
+    seeds = list(_nearest_clear_seeds(robot, scene, targets[0, :3], targets[0, 3:], 0.0, 256))
+    assert len(seeds) == 256
+    first_block = fabrikc.random_configurations(robot, BANK, np.random.default_rng(20261217))
+    clear_in_first = sum(fabrikc.clearance(robot, fabrikc.Configuration(robot, *c.T), scene).distance >= 0.0 for c in first_block)
+    assert clear_in_first < 256  # fewer of the first block clear this scene than were asked for: the bank grew
+    for cfg in seeds[::16]:
+        assert sampled_clearance(robot, fabrikc.Configuration(robot, *cfg.T), scene.obstacles) >= -1e-12

@@ -220,7 +220,8 @@ def solve(
             collision is "in collision", with the clearest configuration. A solution that
             collides is followed by restarts from the robot's seed bank (``_avoid``).
         margin: The clearance required, robot units (kept apart from the body radius).
-        seeds: Restarts (within ``max_iter``) after the start's solution collides.
+        seeds: Restarts (within ``max_iter``) after the start's solution collides (the
+            solve from the start may then use a quarter of ``max_iter``).
         prefer: Among obstacles, which clear solution to return: ``"start"`` the first found
             (the caller's start first, the default), ``"clearance"`` the one of most clearance,
             ``"least_bend"`` the one of least Σθ², both over every seed within ``max_iter``.
