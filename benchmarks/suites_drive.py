@@ -3,6 +3,7 @@ waypoint (``fabrikc.solve_path``)."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,47 +79,42 @@ def _clock():
     return clock
 
 
-_TIMED_LOOP = None
-
-
+@functools.cache
 def _timed_loop():
     """``solve_path``'s compiled loop (``_core.entry.solve_many``, chained: each waypoint from the
     last converged solution) with a monotonic clock read before and after every waypoint's solve
     (about 30 ns a reading): each waypoint's own time inside the loop. Compiled once, here only."""
-    global _TIMED_LOOP
-    if _TIMED_LOOP is None:
-        import numba
+    import numba
 
-        from fabrikc._core.entry import _solve_row
-        from fabrikc._core.layout import DIRECTION_TOL, Info, Param, read_blob
-        from fabrikc._core.problem import Outputs
+    from fabrikc._core.entry import _solve_row
+    from fabrikc._core.layout import DIRECTION_TOL, Info, Param, read_blob
+    from fabrikc._core.problem import Outputs
 
-        clock = _clock()
-        monotonic = 1  # CLOCK_MONOTONIC
+    clock = _clock()
+    monotonic = 1  # CLOCK_MONOTONIC
 
-        @numba.njit(error_model="numpy")
-        def loop(blob, targets, start, params, cfg_out, info_out, ns):
-            base, table = read_blob(blob)
-            hist = np.empty(0)
-            trace = np.empty((0, 1))
-            steps = np.empty((0, table.shape[0], 3))
-            current = start.copy()
-            given = params.copy()
-            tol = params[Param.TOL]
-            ts = np.zeros(2, dtype=np.int64)
-            for j in range(targets.shape[0]):
-                clock(monotonic, ts.ctypes.data)
-                t0 = ts[0] * 1_000_000_000 + ts[1]
-                _solve_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
-                clock(monotonic, ts.ctypes.data)
-                ns[j] = ts[0] * 1_000_000_000 + ts[1] - t0
-                info = info_out[j]
-                if info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0:
-                    current[:, :] = cfg_out[j]
-                    given[Param.DEFAULT_START] = 0.0
+    @numba.njit(error_model="numpy")
+    def loop(blob, targets, start, params, cfg_out, info_out, ns):
+        base, table = read_blob(blob)
+        hist = np.empty(0)
+        trace = np.empty((0, 1))
+        steps = np.empty((0, table.shape[0], 3))
+        current = start.copy()
+        given = params.copy()
+        tol = params[Param.TOL]
+        ts = np.zeros(2, dtype=np.int64)
+        for j in range(targets.shape[0]):
+            clock(monotonic, ts.ctypes.data)
+            t0 = ts[0] * 1_000_000_000 + ts[1]
+            _solve_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
+            clock(monotonic, ts.ctypes.data)
+            ns[j] = ts[0] * 1_000_000_000 + ts[1] - t0
+            info = info_out[j]
+            if info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.ORI_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0:
+                current[:, :] = cfg_out[j]
+                given[Param.DEFAULT_START] = 0.0
 
-        _TIMED_LOOP = loop
-    return _TIMED_LOOP
+    return loop
 
 
 def waypoint_times(robot, P, Z, start, rounds=5) -> tuple[np.ndarray, np.ndarray]:

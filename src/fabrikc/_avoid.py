@@ -91,9 +91,10 @@ class ClearedResult(SolveResult):
         return self._margin
 
     @property
-    def attempt(self) -> Attempt:
-        """The attempt of the search whose solution this is (its start and its iterations)."""
-        return self._attempt if self._attempt is not None else Attempt(None, self.iterations)
+    def attempt(self) -> Attempt | None:
+        """The attempt of the search among obstacles whose solution this is (its start and its
+        iterations); None for a result not found by that search (``solve_all``'s members)."""
+        return self._attempt
 
     @property
     def converged(self) -> bool:
@@ -218,14 +219,14 @@ def _bank_clearances(robot: Robot, scene: Scene, count: int) -> np.ndarray:
     return np.concatenate(per_block[:count]) if count > 1 else per_block[0]
 
 
-def _clear_bank(robot: Robot, scene: Scene, margin: float, want: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _clear_bank(robot: Robot, scene: Scene, margin: float, want: int) -> tuple[np.ndarray, np.ndarray]:
     """The bank's configurations that clear an all-sphere scene by ``margin`` and their tip poses
     as contiguous columns (6, k). The bank grows, doubling up to MAX_BLOCKS blocks, until it has
     ``want`` of them (a cluttered scene leaves few of the first block clear). Kept on the robot
     for the last scene, margin and want it met."""
     kept = robot._derived.get("clear_bank")
     if kept is not None and kept[0] is scene and kept[1] == margin and kept[2] == want:
-        return kept[3], kept[4], kept[5]
+        return kept[3], kept[4]
     count = 1
     clear = np.flatnonzero(_bank_clearances(robot, scene, count) >= margin)
     while clear.size < want and count < MAX_BLOCKS:
@@ -233,18 +234,21 @@ def _clear_bank(robot: Robot, scene: Scene, margin: float, want: int) -> tuple[n
         clear = np.flatnonzero(_bank_clearances(robot, scene, count) >= margin)
     cfgs, tips = _seed_bank(robot, count)
     chosen = cfgs[clear]
+    chosen.setflags(write=False)  # its rows are handed out as seeds (``Attempt.start``): the kept bank stays as it is
     columns = np.ascontiguousarray(tips[clear].T)
-    robot._derived["clear_bank"] = (scene, margin, want, chosen, columns, clear)
-    return chosen, columns, clear
+    robot._derived["clear_bank"] = (scene, margin, want, chosen, columns)
+    return chosen, columns
 
 
 def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: Any, margin: float, count: int) -> Iterator[np.ndarray]:
     """Up to ``count`` bank configurations, nearest the target first (a full pose: by its position
     and direction, the roll left to the finish), whose bodies clear the scene."""
     spheres_only = len(scene.spheres()[0]) == len(scene.obstacles)
-    cfgs, cols, _index = _clear_bank(robot, scene, margin, count) if spheres_only else (*_seed_bank(robot), None)
-    if not spheres_only:
-        cols = cols.T
+    if spheres_only:
+        cfgs, cols = _clear_bank(robot, scene, margin, count)
+    else:
+        cfgs, tips = _seed_bank(robot)
+        cols = tips.T
     p = np.asarray(position, dtype=float)
     # Column by column: a reduction over rows of three costs ten times more on the whole bank.
     d0, d1, d2 = cols[0] - p[0], cols[1] - p[1], cols[2] - p[2]

@@ -143,8 +143,7 @@ def trace(
                              {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method})
     arrays = arrays_of(robot)
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
-    if method not in ("fabrikc", "paper"):
-        raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
+    _check_method(method)
     target, kind = target_values(position, direction, orientation, method)
     values = np.array(target)
     params = pack_params(kind, tol, max_iter, code, initial is None)
@@ -174,12 +173,19 @@ def _traced_among(robot: Robot, goal: tuple[Any, Any, Any], among: tuple[Any, fl
     traced from its start with its iterations (the same solve, so the same solution)."""
     position, direction, orientation = goal
     obstacles, margin, seeds = among
-    if options["method"] not in ("fabrikc", "paper"):
-        raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {options['method']!r}")
+    _check_method(options["method"])
     cleared = solve_among(robot, position, direction, obstacles, margin, seeds, {**options, "orientation": orientation})
     attempt = cleared.attempt
+    if attempt is None:  # solve_among names the attempt of every result it returns
+        raise TypeError("solve_among returned a result without its attempt")
     start = options["initial"] if attempt.start is None else attempt.start
     traced = trace(robot, position, direction, initial=start, tol=options["tol"], max_iter=attempt.max_iter,
                    method=options["method"], orientation=orientation)
     result = ClearedResult(traced.result, cleared.clearance, cleared.margin, cleared.iterations, cleared.restarts, attempt)
     return replace(traced, result=result)
+
+
+def _check_method(method: str) -> None:
+    """The one-line error for a method whose phases trace cannot record."""
+    if method not in ("fabrikc", "paper"):
+        raise InputError(f"trace records the reaching phases: method must be 'fabrikc' or 'paper', got {method!r}")
