@@ -29,7 +29,7 @@ from .constraints import drop_outward, drop_outward_of, project
 from .layout import ROLL_TOL
 from .lsq import broyden_update, step_from
 from .target import roll_error
-from .varmodel import TipModel, VarModel, Vars, fd_jacobian, pack_vars, roll_values, tip_of, tip_values, unpack_vars, variables
+from .varmodel import TipModel, VarModel, Vars, fd_jacobian, model_values, pack_vars, tip_of, unpack_vars, variables
 
 __all__ = ["FinishSpace", "finish_space", "finish", "goal_error", "last_row", "FINISH_WINDOW", "FINISH_RHO"]
 
@@ -117,10 +117,7 @@ def finish(fs, ch, pb, max_steps, R, rec):
     pack_vars(var, ch, fw.x)
     project(pb.lim, var, fw.x)
     model = TipModel(var, pb.base, tgt.z, ch.L, ch.S, R)
-    if tgt.has_roll:
-        roll_values(model, fw.x, fw.f0, tgt.x, tgt.y)
-    else:
-        tip_values(model, fw.x, fw.f0)
+    model_values(VarModel(model, tgt.p, tgt.z, tgt.has_dir, False, tgt.has_roll, tgt.x, tgt.y), fw.x, fw.f0)
     err = _residual(fw.f0, tgt, var.scale, fw.r)
     steps = 0
     if tgt.has_dir and fw.f0[last_row(tgt)] > pb.lim.bmax[m - 1] + 1e-12:
