@@ -236,6 +236,12 @@ def _workspace(res: dict[str, Any]) -> list[str]:
             f"sampled region (every neighbour sampled too) are marked reachable; {w['fk_band_voxels']:,} sampled voxels form the boundary band.\n"]
 
 
+def _scene_row(e: dict[str, Any]) -> str:
+    bank = f"{e['bank_ms']:.0f}" if "bank_ms" in e else "–"
+    return (f"| {e['robot']} | {e['scene']} | {e['targets']} | {e['success']:.4f} | {e['in_collision']} | {e['median_us']:.0f} | "
+            f"{e['p99_us']:.0f} | {e['mean_restarts']:.2f} | {e['blind_clear']:.2f} | {bank} |")
+
+
 def _obstacles(res: dict[str, Any]) -> list[str]:
     L = ["### Among obstacles: CR-Solver's sphere scenes (`benchmarks/data/crsolver`)\n",
          "Position + direction targets made by CR-Solver's protocol (tips of random collision-free configurations), one "
@@ -244,12 +250,12 @@ def _obstacles(res: dict[str, Any]) -> list[str]:
          "direction within 1e-6 rad, limits kept and the body (radius 0.1 m) clear of every sphere, checked by a clearance "
          "computed in the benchmark from the independent forward kinematics (2001 points per segment and the 1-Lipschitz bound "
          "between them, intervals it cannot clear sampled 64 times finer, up to four times). Restarts: the solver's own plus the seeded restarts among obstacles. Blind: the same solve without "
-         "the scene, clear by chance. Goals: success ≥ 99.5 % on every row; median ≤ 200 µs, p99 ≤ 5 ms.\n",
-         "| robot | scene | targets | success | in collision | median µs | p99 µs | mean restarts | blind solve clear |",
-         "|---|---|---|---|---|---|---|---|---|"]
+         "the scene, clear by chance. Each robot's seed bank among each scene is built before the timed loop, as the first query "
+         "there that needs seeds would (once per robot and scene; its time is the last column). Goals: success ≥ 99.5 % on every row; median ≤ 200 µs, p99 ≤ 5 ms.\n",
+         "| robot | scene | targets | success | in collision | median µs | p99 µs | mean restarts | blind solve clear | seed bank ms |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
     for e in res["obstacles"]:
-        L.append(f"| {e['robot']} | {e['scene']} | {e['targets']} | {e['success']:.4f} | {e['in_collision']} | {e['median_us']:.0f} | "
-                 f"{e['p99_us']:.0f} | {e['mean_restarts']:.2f} | {e['blind_clear']:.2f} |")
+        L.append(_scene_row(e))
     return L + [""]
 
 
@@ -303,11 +309,10 @@ def _obstacle_poses(res: dict[str, Any]) -> list[str]:
          f"As above with `solve(robot, p, orientation=q, obstacles=scene, tol=1e-5)`, the first {rows[0]['targets']} targets of every "
          "file; success also needs the angle of R_tipᵀ R* within 1e-6 rad (the benchmark's own forward kinematics). "
          f"All files: **{met}/{total} = {100 * met / total:.1f} %**. Goal (issue 14): ≥ 99.5 % on every row.\n",
-         "| robot | scene | targets | success | in collision | median µs | p99 µs | mean restarts | blind solve clear |",
-         "|---|---|---|---|---|---|---|---|---|"]
+         "| robot | scene | targets | success | in collision | median µs | p99 µs | mean restarts | blind solve clear | seed bank ms |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
     for e in rows:
-        L.append(f"| {e['robot']} | {e['scene']} | {e['targets']} | {e['success']:.4f} | {e['in_collision']} | {e['median_us']:.0f} | "
-                 f"{e['p99_us']:.0f} | {e['mean_restarts']:.2f} | {e['blind_clear']:.2f} |")
+        L.append(_scene_row(e))
     return L + [""]
 
 

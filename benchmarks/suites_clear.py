@@ -30,6 +30,7 @@ class SceneRow:
     p99_us: float
     mean_restarts: float
     blind_clear: float
+    bank_ms: float
 
 
 def verified_clear(robot: fabrikc.Robot, cfg: np.ndarray, scene: fabrikc.Scene) -> bool:
@@ -78,14 +79,26 @@ def _files(suffix: str, count: int):
             yield name, robot, scene_name, scene, np.loadtxt(CRSOLVER / f"{name}_{scene_name}{suffix}", delimiter=",", skiprows=1)[:count]
 
 
+def _built_bank(robot: fabrikc.Robot, scene: fabrikc.Scene) -> float:
+    """Build the robot's seed bank among the scene, as the first query there that needs seeds
+    would (once per robot and scene), before the timed loop; returns its time, ms."""
+    from fabrikc._avoid import DEFAULT_SEEDS, _clear_bank
+
+    t0 = time.perf_counter()
+    _clear_bank(robot, scene, 0.0, DEFAULT_SEEDS)
+    return 1e3 * (time.perf_counter() - t0)
+
+
 def bench_obstacles(count: int, report) -> list[SceneRow]:
     """The first ``count`` targets of every robot × scene file, one ``solve(..., obstacles=)``
-    each (position + direction, tol 1e-5 m), timed as a loop of calls; success = tip within 1e-5 m, direction within
+    each (position + direction, tol 1e-5 m), timed as a loop of calls after the seed bank is
+    built (``bank_ms``); success = tip within 1e-5 m, direction within
     1e-6 rad, limits kept, and the body clear (verified_clear). ``blind_clear``: the share of
     obstacle-blind solves (the same call without the scene) that happen to be clear."""
     rows = []
     for name, robot, scene_name, scene, targets in _files(".csv", count):
         fabrikc.solve(robot, targets[0, :3], targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
+        bank_ms = _built_bank(robot, scene)
         directions = targets[:, 3:] / np.linalg.norm(targets[:, 3:], axis=1, keepdims=True)
         times, results = [], []
         for position, direction in zip(targets[:, :3], directions):  # timed as a loop of calls, checked after
@@ -102,7 +115,7 @@ def bench_obstacles(count: int, report) -> list[SceneRow]:
         restarts = [r.restarts for r in results]
         t = np.array(times) * 1e6
         row_ = SceneRow(name, scene_name, len(targets), ok / len(targets), collide, float(np.median(t)), float(np.percentile(t, 99)),
-                        float(np.mean(restarts)), blind / len(targets))
+                        float(np.mean(restarts)), blind / len(targets), bank_ms)
         report(f"obstacles {name}/{scene_name}: success {row_.success:.4f}, median {row_.median_us:.0f} us, p99 {row_.p99_us:.0f} us, "
                f"blind clear {row_.blind_clear:.2f}")
         rows.append(row_)
@@ -121,6 +134,7 @@ def bench_obstacle_poses(count: int, report) -> list[SceneRow]:
     for name, robot, scene_name, scene, targets in _files(".pose.csv", count):
         rotations = rotation_rows(targets[:, 3:], len(targets))
         fabrikc.solve(robot, targets[0, :3], orientation=targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
+        bank_ms = _built_bank(robot, scene)
         times, results = [], []
         for position, q in zip(targets[:, :3], targets[:, 3:]):  # timed as a loop of calls, checked after
             t0 = time.perf_counter()
@@ -137,7 +151,7 @@ def bench_obstacle_poses(count: int, report) -> list[SceneRow]:
             blind += bool(b.converged and verified_clear(robot, b.configuration.as_array(), scene))
         t = np.array(times) * 1e6
         row_ = SceneRow(name, scene_name, len(targets), ok / len(targets), collide, float(np.median(t)), float(np.percentile(t, 99)),
-                        float(np.mean([r.restarts for r in results])), blind / len(targets))
+                        float(np.mean([r.restarts for r in results])), blind / len(targets), bank_ms)
         report(f"obstacle poses {name}/{scene_name}: success {row_.success:.4f}, median {row_.median_us:.0f} us, p99 {row_.p99_us:.0f} us")
         rows.append(row_)
     return rows

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from fabrikc._core import geometry
+from fabrikc._core import clearance, geometry
 
 
 @njit
@@ -40,3 +40,8 @@ def bend_frame(R, ct, st, cd, sd):
 @njit
 def bend_of_direction(wx, wy, wz, de_old):
     return geometry.bend_of_direction((wx, wy, wz), de_old)
+
+
+@njit
+def segment_clearance(table, base, cfg, i, body, spheres, cutoff):
+    return clearance.segment_clearance(table, geometry.forward_frames(table, base, cfg), cfg, i, body, spheres, cutoff)

@@ -288,7 +288,7 @@ def test_trace_among_obstacles_records_the_attempt_that_was_returned():
     restarted = 0
     for row in targets[:12]:
         solved = fabrikc.solve(robot, row[:3], row[3:], obstacles=scene, tol=1e-5)
-        t = fabrikc.trace(robot, row[:3], row[3:], obstacles=scene, tol=1e-5)
+        t = fabrikc.trace(robot, row[:3], row[3:], obstacles=scene, tol=1e-5, max_iter=fabrikc.DEFAULT_MAX_ITER)  # solve's budget: the same search
         r = t.result
         assert r.converged == solved.converged and r.iterations == solved.iterations and r.restarts == solved.restarts
         np.testing.assert_array_equal(r.configuration.as_array(), solved.configuration.as_array())

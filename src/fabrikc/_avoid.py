@@ -1,7 +1,7 @@
 """Solving among obstacles: a solution counts only if the whole body clears the scene.
 
-A first step toward obstacle-aware FABRIKc: the reaching phases and the finish do not yet see
-the obstacles. What knows about them is the acceptance and the restarts. The solve from the
+A step toward obstacle-aware FABRIKc: the reaching phases and the finish do not yet see the
+obstacles. What knows about them is the acceptance, the restarts and the clearing. The solve from the
 caller's start is accepted if its body clears the scene by ``margin``. Otherwise the solver
 restarts from the robot's seed bank (``BANK`` random configurations inside the limits, the
 same for every call, with their tip poses, built once per robot; among spheres grown to up to
@@ -9,8 +9,13 @@ MAX_BLOCKS times that until ``seeds`` of them clear the scene): the ``seeds`` wh
 nearest the target, the target's direction counted too, and whose bodies clear the scene. The
 solve from the caller's start may use FIRST_SHARE of ``max_iter`` when seeds follow it. A
 start bent and near the target goes straight to the finish (``solve``'s rule), so it lands on
-a solution near itself, clear as it is. All within the one ``max_iter`` budget; a query whose
-every converged solution collides ends as "in collision" with the one of most clearance.
+a solution near itself, clear as it is. Among spheres, a seed's solution that meets the target
+but collides is cleared (``_core.clearing``: moved along the self-motion until every segment
+keeps the margin, the target kept; then polished by ``solve`` from there), up to CLEAR_TRIES
+times per query, once CLEAR_AFTER seeds' solutions have met the target or CLEAR_SHARE of the
+budget is spent (a seed that converges clear costs a few iterations, a clearing tens of µs a
+step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
+whose every converged solution collides ends as "in collision" with the one of most clearance.
 """
 
 from __future__ import annotations
@@ -25,7 +30,9 @@ import numpy as np
 from ._clearance import Clearance, clearance, clearance_rows
 from ._core.layout import Info
 from ._compiled import arrays_of
+from ._core.clearing import clear_configuration
 from ._core.entry import forward_tips
+from ._core.layout import TargetKind, pack_clear_params
 from ._errors import InputError
 from ._options import PREFER, Prefer
 from ._orientation import rotation_of, row_target
@@ -48,6 +55,19 @@ FIRST_SHARE = 0.25
 #: (random reachable targets: p99 8–11 from the straight start), and one that does not should
 #: leave the budget to the next seeds.
 SEED_MAX_ITER = 50
+#: The most colliding solutions a query clears (``_cleared``): each costs up to CLEAR_STEPS
+#: Gauss–Newton steps of tens of µs.
+CLEAR_TRIES = 4
+#: Clearing begins after this many seeds' solutions: a seed near the target that converges
+#: clear costs a few iterations, a clearing tens of µs a step.
+CLEAR_AFTER = 8
+#: ... or once the search has used this share of ``max_iter``.
+CLEAR_SHARE = 0.1
+#: Bound on the steps of one clearing.
+CLEAR_STEPS = 60
+#: A clearing aims at the margin plus this share of the reach, so that the polish after it
+#: (``solve`` from its configuration) keeps the body clear.
+CLEAR_EXTRA = 1e-3
 #: Configurations in a block of a robot's seed bank.
 BANK = 4096
 #: The most blocks the bank grows to in a cluttered scene (``_clear_bank``).
@@ -139,6 +159,9 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     if result.reason in ("beyond reach", "outside the bending limits"):
         return ClearedResult(best, best_clear, margin, used, restarts, first)
     options.pop("initial", None)
+    target = _target_row(position, direction, options.get("orientation"))
+    clearings = CLEAR_TRIES if len(scene.spheres()[0]) == len(scene.obstacles) else 0
+    met = 0  # the seeds' solutions that met the target
     best_converged = result.converged
     aim = direction
     if aim is None and options.get("orientation") is not None:
@@ -152,6 +175,13 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         if not trial.converged:
             continue
         clear = clearance(robot, trial.configuration, scene)
+        met += 1
+        if clear.distance < margin and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
+            clearings -= 1
+            cleared, steps = _cleared(robot, scene, margin, target, trial, (position, direction, options), budget - used)
+            used += steps
+            if cleared is not None:
+                trial, clear, attempt = cleared
         if clear.distance >= margin:
             if prefer == "start":
                 return ClearedResult(trial, clear, margin, used, restarts, attempt)
@@ -163,6 +193,42 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     if chosen is not None:
         return ClearedResult(chosen[1], chosen[2], margin, used, restarts, chosen[3])
     return ClearedResult(best, best_clear, margin, used, restarts, best_attempt)
+
+
+def _target_row(position: Any, direction: Any, orientation: Any) -> tuple[TargetKind, np.ndarray]:
+    """The target as the kernels' row (TARGET_WIDTH,) and its kind (``solve`` has checked it)."""
+    from ._batch import target_rows  # _batch solves among obstacles through this module
+
+    kind = TargetKind.POSE if orientation is not None else TargetKind.POSITION if direction is None else TargetKind.DIRECTION
+    return kind, target_rows(np.asarray(position, dtype=float)[None], None if direction is None else np.asarray(direction, dtype=float)[None],
+                       None if orientation is None else np.asarray(orientation, dtype=float)[None])[0]
+
+
+def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[TargetKind, np.ndarray], met: SolveResult, query: tuple[Any, Any, dict[str, Any]],
+             left: int) -> tuple[tuple[SolveResult, Clearance, Attempt] | None, int]:
+    """A solution ``met`` that meets the target but collides, cleared off the scene's spheres
+    (``_core.clearing``) within ``left`` iterations, then polished by ``solve`` from there (a
+    start that meets the target comes back as it is). Returns ((the polished solution, its
+    clearance, its Attempt) if it converged clear, else None; the steps and iterations used).
+    ``query``: solve's position, direction and options."""
+    position, direction, options = query
+    arrays = arrays_of(robot)
+    kind, row = target
+    params = pack_clear_params(kind, margin + CLEAR_EXTRA * robot.reach, margin, met.tol, min(CLEAR_STEPS, left))
+    start = np.empty((len(robot.segments), 3))
+    steps = abs(int(clear_configuration(arrays.blob, met.configuration.as_array(), row, params, scene.spheres()[1], arrays.body, start)))
+    if steps >= left:
+        return None, steps
+    start.setflags(write=False)
+    attempt = Attempt(start, min(left - steps, SEED_MAX_ITER))
+    from ._solver import solve
+
+    polished = solve(robot, position, direction, initial=start, max_iter=attempt.max_iter, **options)
+    used = steps + polished.iterations
+    if not polished.converged:
+        return None, used
+    clear = clearance(robot, polished.configuration, scene)
+    return ((polished, clear, attempt) if clear.distance >= margin else None), used
 
 
 def checked_margin(margin: Any) -> float:

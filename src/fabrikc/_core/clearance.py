@@ -18,7 +18,7 @@ from .geometry import forward_frames
 from .layout import Col, Kind
 from .vec3 import axpy, dot, mul, norm, row, sub
 
-__all__ = ["sphere_clearance", "many_clearances", "STRAIGHT_BELOW"]
+__all__ = ["segment_clearance", "sphere_clearance", "many_clearances", "STRAIGHT_BELOW"]
 
 #: Below this bend an arc is taken as its chord: the circle radius L/θ loses eps·L/θ to
 #: cancellation, the chord is off the arc by at most L·θ/8 (both about 1e-8·L here).
@@ -65,6 +65,31 @@ def _to_sphere(origin, tangent, end, bend, theta, length, center, radius):
     return to_base - radius, 0.0
 
 
+@leaf_kernel
+def segment_clearance(table, frames, cfg, i, body, spheres, cutoff):
+    """(clearance, arc length s, sphere index) of segment i's body to the nearest sphere:
+    its backbone's distance to each sphere's surface less its radius ``body`` ((inf, 0, -1)
+    without spheres). ``frames``: ``geometry.forward_frames`` of ``cfg``.
+
+    Spheres whose clearance provably exceeds ``cutoff`` are passed over: every point of a
+    backbone of length L lies within L/2 of its chord's midpoint (|q - o| ≤ s and
+    |q - e| ≤ L - s along it). So a result above ``cutoff`` only says "more than cutoff".
+    """
+    origin, tangent, end = _column(frames, i, 3), _column(frames, i, 2), _column(frames, i + 1, 3)
+    theta = cfg[i, 0] if table[i, Col.KIND] == Kind.CONTINUUM.value else 0.0
+    bend = _bend_direction(origin, tangent, end, theta, _column(frames, i, 0))
+    mid = mul(0.5, (origin[0] + end[0], origin[1] + end[1], origin[2] + end[2]))
+    reach = 0.5 * cfg[i, 2] + body + cutoff
+    best, at, which = np.inf, 0.0, -1
+    for j in range(spheres.shape[0]):
+        if norm(sub(row(spheres, j), mid)) - spheres[j, 3] > reach:
+            continue
+        d, s = _to_sphere(origin, tangent, end, bend, theta, cfg[i, 2], row(spheres, j), spheres[j, 3])
+        if d - body < best:
+            best, at, which = d - body, s, j
+    return best, at, which
+
+
 @entry_kernel
 def sphere_clearance(table: np.ndarray, base: np.ndarray, cfg: np.ndarray, body: np.ndarray, spheres: np.ndarray, out: np.ndarray) -> None:
     """The least clearance of the body in configuration ``cfg`` (n, 3) to the spheres
@@ -73,13 +98,9 @@ def sphere_clearance(table: np.ndarray, base: np.ndarray, cfg: np.ndarray, body:
     frames = forward_frames(table, base, cfg)
     out[0], out[1], out[2], out[3] = np.inf, -1.0, 0.0, -1.0
     for i in range(table.shape[0]):
-        origin, tangent, end = _column(frames, i, 3), _column(frames, i, 2), _column(frames, i + 1, 3)
-        theta = cfg[i, 0] if table[i, Col.KIND] == Kind.CONTINUUM.value else 0.0
-        bend = _bend_direction(origin, tangent, end, theta, _column(frames, i, 0))
-        for j in range(spheres.shape[0]):
-            d, s = _to_sphere(origin, tangent, end, bend, theta, cfg[i, 2], row(spheres, j), spheres[j, 3])
-            if d - body[i] < out[0]:
-                out[0], out[1], out[2], out[3] = d - body[i], float(i), s, float(j)
+        d, s, j = segment_clearance(table, frames, cfg, i, body[i], spheres, np.inf)
+        if d < out[0]:
+            out[0], out[1], out[2], out[3] = d, float(i), s, float(j)
 
 
 @entry_kernel

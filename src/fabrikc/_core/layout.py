@@ -2,7 +2,7 @@
 
 - the robot blob: the 4x4 base frame (rows 0–3, columns 0–3) over the robot table,
   one row per segment with the columns of :class:`Col`;
-- the solve parameters, indexed by :class:`Param`;
+- the solve parameters, indexed by :class:`Param`, and a clearing's, by :class:`ClearParam`;
 - a solve's output: ``[info (Info) | configuration (n, 3) row-major | history]``;
 - fault codes of the input checks (:class:`Fault`), with their messages beside them;
 - a trace snapshot row: the joint chain ``[J (3m) | D (3(m+1)) | l (m) | L (m) | S (m+1)]``.
@@ -29,6 +29,8 @@ __all__ = [
     "N_PARAMS",
     "TargetKind",
     "TARGET_WIDTH",
+    "ClearParam",
+    "N_CLEAR_PARAMS",
     "ROLL_TOL",
     "Info",
     "N_INFO",
@@ -44,6 +46,8 @@ __all__ = [
     "pack_blob",
     "unpack_blob",
     "pack_params",
+    "pack_clear_params",
+    "read_clear_params",
     "output_size",
     "output_configuration",
     "output_history",
@@ -109,6 +113,19 @@ class TargetKind(IntEnum):
     POSITION = 0
     DIRECTION = 1
     POSE = 2  # the tip frame's whole rotation: ẑ* and the x axis x̂*
+
+
+class ClearParam(IntEnum):
+    """Parameters of clearing a solution off the obstacles (``clearing.clear_configuration``)."""
+
+    KIND = 0  # the target's TargetKind
+    GOAL = 1  # the clearance each segment's body is aimed to keep, robot units
+    MARGIN = 2  # the clearance each segment's body must keep, robot units (≤ GOAL)
+    TOL = 3  # position tolerance, robot units
+    MAX_STEPS = 4  # bound on the Gauss–Newton steps
+
+
+N_CLEAR_PARAMS = len(ClearParam)
 
 
 #: Floats per target row, as the kernels take it: [p* (3) | ẑ* (3) | x̂* (3)] (zeros where unused).
@@ -235,6 +252,17 @@ def pack_params(kind: int, tol: float, max_iter: int, method: int, default_start
     return params
 
 
+def pack_clear_params(kind: int, goal: float, margin: float, tol: float, max_steps: int) -> np.ndarray:
+    """The parameter array (N_CLEAR_PARAMS,) of ``clearing.clear_configuration``; kind: a TargetKind."""
+    params = np.empty(N_CLEAR_PARAMS)
+    params[ClearParam.KIND] = float(int(kind))
+    params[ClearParam.GOAL] = goal
+    params[ClearParam.MARGIN] = margin
+    params[ClearParam.TOL] = tol
+    params[ClearParam.MAX_STEPS] = max_steps
+    return params
+
+
 def output_size(n: int, history: int = 0) -> int:
     """Length of a solve's output array for n segments and ``history`` history entries."""
     return N_INFO + 3 * n + history
@@ -302,6 +330,13 @@ def read_params(params):
     """(target kind (a TargetKind value), default_start, SolveOptions) of a parameter array (Param)."""
     opts = SolveOptions(params[Param.TOL], int(params[Param.MAX_ITER]), int(params[Param.METHOD]), params[Param.SWITCH])
     return int(params[Param.HAS_DIR]), params[Param.DEFAULT_START] != 0.0, opts
+
+
+@leaf_kernel
+def read_clear_params(params):
+    """(kind (a TargetKind value), goal, margin, tol, max_steps) of a ClearParam array."""
+    return (int(params[ClearParam.KIND]), params[ClearParam.GOAL], params[ClearParam.MARGIN], params[ClearParam.TOL],
+            int(params[ClearParam.MAX_STEPS]))
 
 
 @leaf_kernel

@@ -1,0 +1,156 @@
+"""Clearing a colliding solution off the obstacles (``_core.clearing``, issue 14).
+
+What a clearing returns is checked by the independent forward kinematics of
+benchmarks/_reference and by a clearance certified here from dense backbone samples (the
+distance to a sphere changes at most as fast as the arc length), never by its own word."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import fabrikc
+from benchmarks._reference import backbone_points, rotation_angles, tip_frames
+from fabrikc import Segment
+from fabrikc._batch import target_rows
+from fabrikc._compiled import arrays_of
+from fabrikc._core.clearing import clear_configuration
+from fabrikc._core.layout import DIRECTION_TOL, TargetKind, pack_clear_params
+from tests import kernels
+from tests.test_obstacles import CRSOLVER
+
+_K = 4001  # backbone samples per segment
+
+
+def certified_clearance(robot, rows, spheres):
+    """A lower bound on the body's clearance: the sampled least distance less half a sample
+    spacing (1-Lipschitz along the backbone)."""
+    best = np.inf
+    for i, seg in enumerate(robot.segments):
+        points = backbone_points(robot, rows, i, _K)
+        gap = np.linalg.norm(points[:, None, :] - spheres[None, :, :3], axis=2) - spheres[None, :, 3]
+        best = min(best, float(gap.min()) - seg.radius - 0.5 * rows[i, 2] / (_K - 1))
+    return best
+
+
+def _robot(extensible):
+    length = (24.0, 36.0) if extensible else 30.0
+    return fabrikc.Robot(tuple(Segment.continuum(length, 120.0, radius=1.0) for _ in range(4)))
+
+
+def _case(seed, extensible=False, depth=0.6):
+    """A robot, a target pose it reaches, a solution of it (obstacle-blind) and a sphere of
+    radius 3 that one of its inner segments' body enters by ``depth``."""
+    rng = np.random.default_rng(seed)
+    robot = _robot(extensible)
+    goal = fabrikc.random_configuration(robot, rng).as_array()
+    p, R = tip_frames(robot, goal[None])
+    solved = fabrikc.solve(robot, p[0], R[0][:, 2], tol=1e-6)
+    rows = solved.configuration.as_array()
+    i = int(rng.integers(0, 3))
+    point = backbone_points(robot, rows, i, 5)[int(rng.integers(1, 4))]
+    away = rng.normal(size=3)
+    sphere = np.array([[*(point + away / np.linalg.norm(away) * (3.0 + 1.0 - depth)), 3.0]])
+    return robot, p[0], R[0], rows, sphere, solved.converged
+
+
+def _clear(robot, rows, target, kind, sphere, margin=0.0, steps=60):
+    arrays = arrays_of(robot)
+    out = np.empty_like(rows)
+    params = pack_clear_params(kind, margin + 1e-3 * robot.reach, margin, 1e-6, steps)
+    return int(clear_configuration(arrays.blob, rows, target, params, sphere, arrays.body, out)), out
+
+
+def _met(robot, out, p, R, kind):
+    tip, F = tip_frames(robot, out[None])
+    ok = np.linalg.norm(tip[0] - p) <= 1e-6
+    ok &= np.arctan2(np.linalg.norm(np.cross(F[0][:, 2], R[:, 2])), F[0][:, 2] @ R[:, 2]) <= DIRECTION_TOL
+    if kind == TargetKind.POSE:
+        ok &= rotation_angles(F, R[None])[0] <= DIRECTION_TOL
+    inside = all(0.0 <= out[i, 0] <= np.radians(seg.max_bend_deg) + 1e-12 and seg.length_min - 1e-12 <= out[i, 2] <= seg.length_max + 1e-12
+                 for i, seg in enumerate(robot.segments))
+    return bool(ok and inside)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), extensible=st.booleans())
+def test_a_clearing_that_says_it_is_clear_is_clear_and_on_target(seed, extensible):
+    robot, p, R, rows, sphere, converged = _case(seed, extensible)
+    if not converged:
+        return
+    target = target_rows(p[None], R[None][:, :, 2])[0]
+    steps, out = _clear(robot, rows, target, TargetKind.DIRECTION, sphere)
+    if steps >= 0:
+        assert _met(robot, out, p, R, TargetKind.DIRECTION)
+        assert certified_clearance(robot, out, sphere) >= 0.0
+    assert np.isfinite(out).all()
+
+
+def test_a_redundant_robot_is_cleared_along_its_self_motion():
+    cleared = 0
+    for seed in range(12):
+        robot, p, R, rows, sphere, converged = _case(seed)
+        assert converged and certified_clearance(robot, rows, sphere) < 0.0  # the solution collides
+        steps, out = _clear(robot, rows, target_rows(p[None], R[None][:, :, 2])[0], TargetKind.DIRECTION, sphere)
+        if steps > 0:
+            assert _met(robot, out, p, R, TargetKind.DIRECTION) and certified_clearance(robot, out, sphere) >= 0.0
+            cleared += 1
+    assert cleared >= 9  # two degrees of self-motion clear most single contacts
+
+
+def test_a_full_pose_is_kept_while_clearing():
+    robot, p, R, rows, sphere, _converged = _case(3)
+    pose = fabrikc.solve(robot, p, orientation=R, tol=1e-6)
+    assert pose.converged and certified_clearance(robot, pose.configuration.as_array(), sphere) < 0.5
+    steps, out = _clear(robot, pose.configuration.as_array(), target_rows(p[None], None, R[None])[0], TargetKind.POSE, sphere, margin=0.5)
+    assert steps > 0 and _met(robot, out, p, R, TargetKind.POSE)
+    assert certified_clearance(robot, out, sphere) >= 0.5
+
+
+def test_a_solution_already_clear_comes_back_unchanged():
+    robot, p, R, rows, sphere, _converged = _case(5)
+    far = sphere.copy()
+    far[0, :3] += 1e3
+    steps, out = _clear(robot, rows, target_rows(p[None], R[None][:, :, 2])[0], TargetKind.DIRECTION, far)
+    assert steps == 0
+    np.testing.assert_allclose(out[:, [0, 2]], rows[:, [0, 2]], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.exp(1j * out[:, 1]), np.exp(1j * rows[:, 1]), rtol=0, atol=1e-12)  # δ up to whole turns
+
+
+def test_a_clearing_that_cannot_clear_says_so():
+    robot, p, R, rows, sphere, _converged = _case(7)
+    wall = np.array([[*p, 5.0]])  # around the target itself: no body reaches it clear
+    steps, out = _clear(robot, rows, target_rows(p[None], R[None][:, :, 2])[0], TargetKind.DIRECTION, wall, steps=40)
+    assert steps < 0 and np.isfinite(out).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), cutoff=st.floats(0.0, 20.0))
+def test_the_clearance_cutoff_passes_over_only_spheres_beyond_it(seed, cutoff):
+    rng = np.random.default_rng(seed)
+    robot = _robot(True)
+    rows = fabrikc.random_configuration(robot, rng).as_array()
+    spheres = np.column_stack([rng.uniform(-60, 60, (6, 2)), rng.uniform(0, 120, 6), rng.uniform(1, 10, 6)])
+    arrays = arrays_of(robot)
+    for i in range(len(robot.segments)):
+        exact = kernels.segment_clearance(arrays.table, arrays.base, rows, i, 1.0, spheres, np.inf)
+        cut = kernels.segment_clearance(arrays.table, arrays.base, rows, i, 1.0, spheres, cutoff)
+        if exact[0] <= cutoff:
+            assert cut == exact
+        else:
+            assert cut[0] > cutoff
+
+
+@pytest.mark.perf_regression
+def test_a_crsolver_pose_whose_seeds_all_collide_is_cleared():
+    robot = fabrikc.load_robot(CRSOLVER / "robots" / "cr4.toml")
+    scene = fabrikc.load_scene(CRSOLVER / "scenes" / "octahedron.toml")
+    row = np.loadtxt(CRSOLVER / "cr4_octahedron.pose.csv", delimiter=",", skiprows=1)[19]
+    r = fabrikc.solve(robot, row[:3], orientation=row[3:], obstacles=scene, tol=1e-5)
+    assert r.converged and r.clearance.distance >= 0.0
+    spheres = scene.spheres()[1]
+    assert certified_clearance(robot, r.configuration.as_array(), spheres) >= 0.0
+    again = fabrikc.solve(robot, row[:3], orientation=row[3:], initial=r.attempt.start, max_iter=r.attempt.max_iter, tol=1e-5)
+    np.testing.assert_array_equal(again.configuration.as_array(), r.configuration.as_array())
