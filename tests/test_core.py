@@ -70,6 +70,11 @@ def _read_params(params):
     return layout.read_params(params)
 
 
+@njit
+def _read_clear_params(params):
+    return layout.read_clear_params(params)
+
+
 def _limits(bmax, lmin=(), lmax=(), gmin=(0.0,), gmax=(0.0,)):
     bmax = np.asarray(bmax, dtype=float)
     m = bmax.shape[0]
@@ -269,6 +274,12 @@ def test_params_round_trip():
     assert kind == layout.TargetKind.POSE and default is False
     assert _read_params(layout.pack_params(True, 2e-3, 77, layout.MethodCode.DLS, False))[0] == layout.TargetKind.DIRECTION
     assert (opts.tol, opts.max_iter, opts.method, opts.switch) == (2e-3, 77, layout.MethodCode.DLS, layout.SWITCH_FRACTION)
+
+
+def test_clear_params_round_trip():
+    params = layout.pack_clear_params(layout.TargetKind.DIRECTION, 0.25, 0.125, 1e-5, 60)
+    assert params.shape == (layout.N_CLEAR_PARAMS,)
+    assert _read_clear_params(params) == (layout.TargetKind.DIRECTION, 0.25, 0.125, 1e-5, 60)
 
 
 def test_every_fault_has_its_message():

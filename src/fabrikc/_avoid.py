@@ -159,7 +159,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     if result.reason in ("beyond reach", "outside the bending limits"):
         return ClearedResult(best, best_clear, margin, used, restarts, first)
     options.pop("initial", None)
-    target = _target_row(position, direction, options.get("orientation"))
+    target: tuple[TargetKind, np.ndarray] | None = None  # the kernels' target row, made for the first clearing
     clearings = CLEAR_TRIES if len(scene.spheres()[0]) == len(scene.obstacles) else 0
     met = 0  # the seeds' solutions that met the target
     best_converged = result.converged
@@ -178,6 +178,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         met += 1
         if clear.distance < margin and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
             clearings -= 1
+            target = target or _target_row(position, direction, options.get("orientation"))
             cleared, steps = _cleared(robot, scene, margin, target, trial, (position, direction, options), budget - used)
             used += steps
             if cleared is not None:
