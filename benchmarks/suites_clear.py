@@ -81,7 +81,9 @@ def _files(suffix: str, count: int):
 
 def _built_bank(robot: fabrikc.Robot, scene: fabrikc.Scene) -> float:
     """Build the robot's seed bank among the scene, as the first query there that needs seeds
-    would (once per robot and scene), before the timed loop; returns its time, ms."""
+    would (once per robot and scene), before the warm-up call and the timed loop; returns its
+    time, ms: its configurations' clearances to the scene, and the configurations themselves
+    where the robot (loaded once for all its scenes here) does not have enough yet."""
     from fabrikc._avoid import DEFAULT_SEEDS, _clear_bank
 
     t0 = time.perf_counter()
@@ -97,8 +99,8 @@ def bench_obstacles(count: int, report) -> list[SceneRow]:
     obstacle-blind solves (the same call without the scene) that happen to be clear."""
     rows = []
     for name, robot, scene_name, scene, targets in _files(".csv", count):
-        fabrikc.solve(robot, targets[0, :3], targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
         bank_ms = _built_bank(robot, scene)
+        fabrikc.solve(robot, targets[0, :3], targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
         directions = targets[:, 3:] / np.linalg.norm(targets[:, 3:], axis=1, keepdims=True)
         times, results = [], []
         for position, direction in zip(targets[:, :3], directions):  # timed as a loop of calls, checked after
@@ -133,8 +135,8 @@ def bench_obstacle_poses(count: int, report) -> list[SceneRow]:
     rows = []
     for name, robot, scene_name, scene, targets in _files(".pose.csv", count):
         rotations = rotation_rows(targets[:, 3:], len(targets))
-        fabrikc.solve(robot, targets[0, :3], orientation=targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
         bank_ms = _built_bank(robot, scene)
+        fabrikc.solve(robot, targets[0, :3], orientation=targets[0, 3:], obstacles=scene, tol=1e-5)  # warm
         times, results = [], []
         for position, q in zip(targets[:, :3], targets[:, 3:]):  # timed as a loop of calls, checked after
             t0 = time.perf_counter()

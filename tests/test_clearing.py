@@ -66,7 +66,8 @@ def _clear(robot, rows, target, kind, sphere, margin=0.0, steps=60):
 def _met(robot, out, p, R, kind):
     tip, F = tip_frames(robot, out[None])
     ok = np.linalg.norm(tip[0] - p) <= 1e-6
-    ok &= np.arctan2(np.linalg.norm(np.cross(F[0][:, 2], R[:, 2])), F[0][:, 2] @ R[:, 2]) <= DIRECTION_TOL
+    if kind != TargetKind.POSITION:
+        ok &= np.arctan2(np.linalg.norm(np.cross(F[0][:, 2], R[:, 2])), F[0][:, 2] @ R[:, 2]) <= DIRECTION_TOL
     if kind == TargetKind.POSE:
         ok &= rotation_angles(F, R[None])[0] <= DIRECTION_TOL
     inside = all(0.0 <= out[i, 0] <= np.radians(seg.max_bend_deg) + 1e-12 and seg.length_min - 1e-12 <= out[i, 2] <= seg.length_max + 1e-12
@@ -75,16 +76,18 @@ def _met(robot, out, p, R, kind):
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), extensible=st.booleans())
-def test_a_clearing_that_says_it_is_clear_is_clear_and_on_target(seed, extensible):
+@given(seed=st.integers(0, 2**32 - 1), extensible=st.booleans(), with_direction=st.booleans(), margin=st.floats(0.0, 0.5))
+def test_a_clearing_that_says_it_is_clear_is_clear_and_on_target(seed, extensible, with_direction, margin):
     robot, p, R, rows, sphere, converged = _case(seed, extensible)
     if not converged:
         return
-    target = target_rows(p[None], R[None][:, :, 2])[0]
-    steps, out = _clear(robot, rows, target, TargetKind.DIRECTION, sphere)
+    kind = TargetKind.DIRECTION if with_direction else TargetKind.POSITION
+    given_rows = rows.copy()
+    steps, out = _clear(robot, rows, target_rows(p[None], R[None][:, :, 2] if with_direction else None)[0], kind, sphere, margin)
+    np.testing.assert_array_equal(rows, given_rows)  # the caller's configuration is not written to
     if steps >= 0:
-        assert _met(robot, out, p, R, TargetKind.DIRECTION)
-        assert certified_clearance(robot, out, sphere) >= 0.0
+        assert _met(robot, out, p, R if with_direction else None, kind)
+        assert certified_clearance(robot, out, sphere) >= margin
     assert np.isfinite(out).all()
 
 
@@ -140,7 +143,11 @@ def test_the_clearance_cutoff_passes_over_only_spheres_beyond_it(seed, cutoff):
         if exact[0] <= cutoff:
             assert cut == exact
         else:
-            assert cut[0] > cutoff
+            assert cut[0] >= exact[0]  # spheres passed over, never a nearer one invented
+    far = spheres.copy()
+    far[:, :3] += 1e4  # every sphere beyond any cutoff up to 1e3: all passed over
+    assert kernels.segment_clearance(arrays.table, arrays.base, rows, 0, 1.0, far, min(cutoff, 1e3)) == (np.inf, 0.0, -1)
+    assert kernels.segment_clearance(arrays.table, arrays.base, rows, 0, 1.0, far, np.inf)[2] >= 0  # without a cutoff, none is
 
 
 @pytest.mark.perf_regression
@@ -154,3 +161,15 @@ def test_a_crsolver_pose_whose_seeds_all_collide_is_cleared():
     assert certified_clearance(robot, r.configuration.as_array(), spheres) >= 0.0
     again = fabrikc.solve(robot, row[:3], orientation=row[3:], initial=r.attempt.start, max_iter=r.attempt.max_iter, tol=1e-5)
     np.testing.assert_array_equal(again.configuration.as_array(), r.configuration.as_array())
+    bank = robot._derived["seed_bank"][1]
+    assert not (bank == r.attempt.start).all(axis=(1, 2)).any()  # the solution's start is a clearing's, not a seed
+    assert r.iterations <= fabrikc.DEFAULT_MAX_ITER
+
+
+def test_a_clearing_keeps_within_a_small_budget():
+    robot = fabrikc.load_robot(CRSOLVER / "robots" / "cr4.toml")
+    scene = fabrikc.load_scene(CRSOLVER / "scenes" / "octahedron.toml")
+    for row in np.loadtxt(CRSOLVER / "cr4_octahedron.pose.csv", delimiter=",", skiprows=1)[15:25]:
+        for budget in (30, 120):
+            r = fabrikc.solve(robot, row[:3], orientation=row[3:], obstacles=scene, tol=1e-5, max_iter=budget)
+            assert r.iterations <= budget

@@ -28,11 +28,10 @@ from typing import Any
 import numpy as np
 
 from ._clearance import Clearance, clearance, clearance_rows
-from ._core.layout import Info
 from ._compiled import arrays_of
 from ._core.clearing import clear_configuration
 from ._core.entry import forward_tips
-from ._core.layout import TargetKind, pack_clear_params
+from ._core.layout import Info, TargetKind, pack_clear_params
 from ._errors import InputError
 from ._options import PREFER, Prefer
 from ._orientation import rotation_of, row_target
@@ -178,9 +177,10 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         met += 1
         if clear.distance < margin and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
             clearings -= 1
-            target = target or _target_row(position, direction, options.get("orientation"))
-            cleared, steps = _cleared(robot, scene, margin, target, trial, (position, direction, options), budget - used)
-            used += steps
+            if target is None:
+                target = _target_row(position, direction, options.get("orientation"))
+            cleared, steps, polish_restarts = _cleared(robot, scene, margin, target, trial, (position, direction, options), budget - used)
+            used, restarts = used + steps, restarts + polish_restarts
             if cleared is not None:
                 trial, clear, attempt = cleared
         if clear.distance >= margin:
@@ -206,12 +206,13 @@ def _target_row(position: Any, direction: Any, orientation: Any) -> tuple[Target
 
 
 def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[TargetKind, np.ndarray], met: SolveResult, query: tuple[Any, Any, dict[str, Any]],
-             left: int) -> tuple[tuple[SolveResult, Clearance, Attempt] | None, int]:
+             left: int) -> tuple[tuple[SolveResult, Clearance, Attempt] | None, int, int]:
     """A solution ``met`` that meets the target but collides, cleared off the scene's spheres
     (``_core.clearing``) within ``left`` iterations, then polished by ``solve`` from there (a
     start that meets the target comes back as it is). Returns ((the polished solution, its
-    clearance, its Attempt) if it converged clear, else None; the steps and iterations used).
-    ``query``: solve's position, direction and options."""
+    clearance, its Attempt) if it converged clear, else None; the steps and iterations used;
+    the polish's restarts). A clearing that stopped short of clear is polished all the same: from
+    near the target the polish often finishes it. ``query``: solve's position, direction and options."""
     position, direction, options = query
     arrays = arrays_of(robot)
     kind, row = target
@@ -219,7 +220,7 @@ def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[TargetKind
     start = np.empty((len(robot.segments), 3))
     steps = abs(int(clear_configuration(arrays.blob, met.configuration.as_array(), row, params, scene.spheres()[1], arrays.body, start)))
     if steps >= left:
-        return None, steps
+        return None, steps, 0
     start.setflags(write=False)
     attempt = Attempt(start, min(left - steps, SEED_MAX_ITER))
     from ._solver import solve
@@ -227,9 +228,9 @@ def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[TargetKind
     polished = solve(robot, position, direction, initial=start, max_iter=attempt.max_iter, **options)
     used = steps + polished.iterations
     if not polished.converged:
-        return None, used
+        return None, used, polished.restarts
     clear = clearance(robot, polished.configuration, scene)
-    return ((polished, clear, attempt) if clear.distance >= margin else None), used
+    return ((polished, clear, attempt) if clear.distance >= margin else None), used, polished.restarts
 
 
 def checked_margin(margin: Any) -> float:

@@ -157,16 +157,16 @@ def clearance(robot: Robot, configuration: Configuration, scene: Scene | Sequenc
     best = Clearance(math.inf, None, None, None)
     if not scene.obstacles:
         return best
-    tol = TOL * sum(seg.length_max for seg in robot.segments)
     spheres, packed = scene.spheres()
     if len(spheres):
         arrays = arrays_of(robot)
         out = np.empty(4)
         sphere_clearance(arrays.table, arrays.base, configuration._rows, arrays.body, packed, out)
         best = Clearance(float(out[0]), int(out[1]), float(out[2]), int(spheres[int(out[3])]))
+    if len(spheres) == len(scene.obstacles):
+        return best  # spheres only: the search among obstacles asks this of every solution it finds
+    tol = TOL * sum(seg.length_max for seg in robot.segments)
     others = [j for j, ob in enumerate(scene.obstacles) if not isinstance(ob, Sphere)]
-    if not others:
-        return best
     for i, (piece, seg) in enumerate(zip(_pieces(configuration), robot.segments)):
         for j in others:
             dj, sj = _certified_min(piece, scene.obstacles[j], tol)

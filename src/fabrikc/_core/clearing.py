@@ -34,7 +34,7 @@ from .layout import DIRECTION_TOL, Col, Kind, TargetKind, read_blob, read_clear_
 from .lsq import broyden_update, damped_step
 from .varmodel import FD_STEP
 
-__all__ = ["clear_configuration", "CLEAR_MU"]
+__all__ = ["clear_configuration"]
 
 #: The first damping (relative to the normal matrix's mean diagonal).
 CLEAR_MU = 1e-3
@@ -75,6 +75,7 @@ class ClearVars(NamedTuple):
 
 @kernel
 def _clear_vars(table, scale):
+    """The ClearVars of a robot table; lengths in units of ``scale``."""
     n = table.shape[0]
     at = np.full((2, n), -1, dtype=np.int64)
     nx = 0
@@ -133,7 +134,7 @@ def _project(cv, table, x):
         b = cv.bend_at[i]
         if b >= 0:
             t = math.sqrt(x[b] * x[b] + x[b + 1] * x[b + 1])
-            cap = table[i, Col.BEND_LIMIT]
+            cap = table[i, Col.BEND_WORK]
             if t > cap:
                 x[b] *= cap / t
                 x[b + 1] *= cap / t
@@ -142,7 +143,7 @@ def _project(cv, table, x):
 
 
 @leaf_kernel
-def pose_rows(kind):
+def _pose_rows(kind):
     """How many of the rows are the target's: 3, 6 with a direction, 9 with a full pose."""
     if kind == TargetKind.POSE.value:
         return 9
@@ -166,7 +167,7 @@ def _rows(task, cv, x, cfg, out, first):
     for r in range(3):
         out[r] = frames[n, r, 3] - t[r]
         pos += out[r] * out[r]
-    k = pose_rows(task.kind)
+    k = _pose_rows(task.kind)
     for a in range(1, k // 3):  # a = 1: ẑ (column 2) against ẑ*; a = 2: x̂ (column 0) against x̂*
         col = 2 if a == 1 else 0
         size = 0.0
@@ -184,13 +185,14 @@ def _rows(task, cv, x, cfg, out, first):
 @leaf_kernel
 def _met(task, err, rows, r):
     """Whether x is a clear solution: the target met (inside half the tolerances, so that the
-    caller's own check passes) and every segment clear by the margin (its row at most the
-    weighted goal - margin)."""
+    caller's own check passes) and every segment clear by half way from the margin to the goal
+    (its row at most the weighted half of goal - margin), so that the polish after it, which
+    moves the body a little, keeps the margin."""
     pos, chord = err
     if pos > 0.5 * task.tol or chord > 0.25 * DIRECTION_TOL:
         return False
-    slack = CLEAR_WEIGHT * (task.goal - task.margin)
-    for i in range(pose_rows(task.kind), rows):
+    slack = 0.5 * CLEAR_WEIGHT * (task.goal - task.margin)
+    for i in range(_pose_rows(task.kind), rows):
         if r[i] > slack:
             return False
     return True
@@ -212,6 +214,7 @@ def _fd_jacobian(task, cv, cw, rows):
 
 @leaf_kernel
 def _merit(r, rows):
+    """Σ r_i² over the first ``rows`` rows."""
     acc = 0.0
     for i in range(rows):
         acc += r[i] * r[i]
@@ -234,6 +237,7 @@ class ClearWork(NamedTuple):
 
 @kernel
 def _clear_work(cv, rows, cfg):
+    """The ClearWork for these variables and rows; its configuration a copy of ``cfg`` (n, 3)."""
     k = max(min(rows, cv.nx), 1)
     vec = np.empty((3, cv.nx))
     res = np.empty((2, rows))
@@ -251,12 +255,12 @@ def _descend(task, cv, cw, rows, max_steps):
     steps = 0
     fresh = False  # jac is usable at x (measured there, or Broyden-updated to it)
     exact = False  # jac was measured at x
-    while steps < max_steps and not _met(task, err, rows, cw.r):
-        steps += 1
-        if steps % CLEAR_WINDOW == 0:
+    while steps < max_steps and cv.nx > 0 and not _met(task, err, rows, cw.r):
+        if steps > 0 and steps % CLEAR_WINDOW == 0:
             if merit > CLEAR_RHO * window:
                 break  # stuck (a local minimum with the body in contact)
             window = merit
+        steps += 1
         if not fresh:
             _fd_jacobian(task, cv, cw, rows)
             fresh = exact = True
@@ -299,7 +303,7 @@ def _step(task, cv, cw, rows, mu):
         b = cv.bend_at[i]
         if b >= 0:
             t = math.sqrt(cw.x[b] ** 2 + cw.x[b + 1] ** 2)
-            if t > 0.0 and t >= task.table[i, Col.BEND_LIMIT] * (1.0 - 1e-9) and cw.x[b] * cw.dx[b] + cw.x[b + 1] * cw.dx[b + 1] > 0.0:
+            if t > 0.0 and t >= task.table[i, Col.BEND_WORK] * (1.0 - 1e-9) and cw.x[b] * cw.dx[b] + cw.x[b + 1] * cw.dx[b + 1] > 0.0:
                 ux, uy = cw.x[b] / t, cw.x[b + 1] / t
                 for r in range(rows):  # J ← J (I - u uᵀ) on this segment's two columns
                     radial = cw.use[r, b] * ux + cw.use[r, b + 1] * uy
@@ -329,7 +333,7 @@ def clear_configuration(blob: np.ndarray, cfg: np.ndarray, target: np.ndarray, p
     kind, goal, margin, tol, max_steps = read_clear_params(params)
     task = ClearTask(table, base, target, kind, spheres, body, goal, margin, tol, scale)
     cv = _clear_vars(table, scale)
-    rows = pose_rows(kind) + table.shape[0]
+    rows = _pose_rows(kind) + table.shape[0]
     cw = _clear_work(cv, rows, cfg)
     _pack(cv, scale, cfg, cw.x)
     _project(cv, table, cw.x)
@@ -338,4 +342,6 @@ def clear_configuration(blob: np.ndarray, cfg: np.ndarray, target: np.ndarray, p
     for i in range(table.shape[0]):
         for c in range(3):
             out[i, c] = cw.cfg[i, c]
+        if out[i, 0] == 0.0:
+            out[i, 1] = cfg[i, 1]  # a straight segment keeps its given δ (the trials' last one is arbitrary)
     return steps if met else -max(steps, 1)
