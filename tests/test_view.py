@@ -141,18 +141,31 @@ def _serve_and_interrupt(args):
     import signal
     import subprocess
     import sys
+    import tempfile
 
-    proc = subprocess.Popen([sys.executable, "-m", "fabrikc.cli", "view", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        line = proc.stdout.readline()
-        assert line.startswith("fabrikc view: http://127.0.0.1:"), proc.stderr.read() if proc.poll() is not None else line
-        with urllib.request.urlopen(line.split()[2] + "/") as page:
-            assert page.status == 200
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=30) == 0
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    # stderr to a file, not a pipe nobody reads while the server runs: a full pipe would block it
+    with tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "fabrikc.cli", "view", *args], stdout=subprocess.PIPE, stderr=err, text=True)
+
+        def said() -> str:
+            err.seek(0)
+            return err.read()[-2000:]
+
+        try:
+            line = proc.stdout.readline()
+            assert line.startswith("fabrikc view: http://127.0.0.1:"), said() if proc.poll() is not None else line
+            with urllib.request.urlopen(line.split()[2] + "/") as page:
+                assert page.status == 200
+            proc.send_signal(signal.SIGINT)
+            try:
+                code = proc.wait(timeout=120)  # about 2 s; a busy machine has taken over 30
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                raise AssertionError(f"fabrikc view did not stop on Ctrl-C within 120 s; its stderr: {said()}") from None
+            assert code == 0, said()
+        finally:
+            if proc.poll() is None:
+                proc.kill()
     return line
 
 
