@@ -143,9 +143,15 @@ def _serve_and_interrupt(args):
     import sys
     import tempfile
 
+    def default_ctrl_c() -> None:
+        # A shell starts a background job with SIGINT ignored, and a child inherits that (Python then
+        # installs no KeyboardInterrupt): the server started here must hear Ctrl-C as a terminal's would.
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
     # stderr to a file, not a pipe nobody reads while the server runs: a full pipe would block it
     with tempfile.TemporaryFile("w+") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "fabrikc.cli", "view", *args], stdout=subprocess.PIPE, stderr=err, text=True)
+        proc = subprocess.Popen([sys.executable, "-m", "fabrikc.cli", "view", *args], stdout=subprocess.PIPE, stderr=err, text=True,
+                                preexec_fn=default_ctrl_c)
 
         def said() -> str:
             err.seek(0)
@@ -158,10 +164,10 @@ def _serve_and_interrupt(args):
                 assert page.status == 200
             proc.send_signal(signal.SIGINT)
             try:
-                code = proc.wait(timeout=120)  # about 2 s; a busy machine has taken over 30
+                code = proc.wait(timeout=60)  # about 2 s
             except subprocess.TimeoutExpired:
                 proc.kill()
-                raise AssertionError(f"fabrikc view did not stop on Ctrl-C within 120 s; its stderr: {said()}") from None
+                raise AssertionError(f"fabrikc view did not stop on Ctrl-C within 60 s; its stderr: {said()}") from None
             assert code == 0, said()
         finally:
             if proc.poll() is None:
