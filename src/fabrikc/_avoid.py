@@ -31,7 +31,7 @@ from ._clearance import Clearance, clearance, clearance_rows
 from ._compiled import arrays_of
 from ._core.clearing import clear_configuration
 from ._core.entry import forward_tips
-from ._core.layout import Info, TargetKind, pack_clear_params
+from ._core.layout import Info, pack_clear_params
 from ._errors import InputError
 from ._options import PREFER, Prefer
 from ._orientation import rotation_of, row_target
@@ -137,7 +137,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     the first clear solution (the caller's start first); ``"clearance"`` and ``"least_bend"``
     go on through every seed within the budget and return the clear solution of most clearance,
     or of least bending (Σθ²)."""
-    from ._solver import solve
+    from ._solver import solve, target_values
 
     checked_margin(margin)
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 0:
@@ -158,7 +158,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     if result.reason in ("beyond reach", "outside the bending limits"):
         return ClearedResult(best, best_clear, margin, used, restarts, first)
     options.pop("initial", None)
-    target: tuple[TargetKind, np.ndarray] | None = None  # the kernels' target row, made for the first clearing
+    target: tuple[tuple[float, ...], int] | None = None  # the kernels' target floats and kind, made for the first clearing
     clearings = CLEAR_TRIES if len(scene.spheres()[0]) == len(scene.obstacles) else 0
     met = 0  # the seeds' solutions that met the target
     best_converged = result.converged
@@ -178,7 +178,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         if clear.distance < margin and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
             clearings -= 1
             if target is None:
-                target = _target_row(position, direction, options.get("orientation"))
+                target = target_values(position, direction, options.get("orientation"), options["method"])
             cleared, steps, polish_restarts = _cleared(robot, scene, margin, target, trial, (position, direction, options), budget - used)
             used, restarts = used + steps, restarts + polish_restarts
             if cleared is not None:
@@ -196,29 +196,21 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     return ClearedResult(best, best_clear, margin, used, restarts, best_attempt)
 
 
-def _target_row(position: Any, direction: Any, orientation: Any) -> tuple[TargetKind, np.ndarray]:
-    """The target as the kernels' row (TARGET_WIDTH,) and its kind (``solve`` has checked it)."""
-    from ._batch import target_rows  # _batch solves among obstacles through this module
-
-    kind = TargetKind.POSE if orientation is not None else TargetKind.POSITION if direction is None else TargetKind.DIRECTION
-    return kind, target_rows(np.asarray(position, dtype=float)[None], None if direction is None else np.asarray(direction, dtype=float)[None],
-                       None if orientation is None else np.asarray(orientation, dtype=float)[None])[0]
-
-
-def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[TargetKind, np.ndarray], met: SolveResult, query: tuple[Any, Any, dict[str, Any]],
+def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[tuple[float, ...], int], met: SolveResult, query: tuple[Any, Any, dict[str, Any]],
              left: int) -> tuple[tuple[SolveResult, Clearance, Attempt] | None, int, int]:
     """A solution ``met`` that meets the target but collides, cleared off the scene's spheres
     (``_core.clearing``) within ``left`` iterations, then polished by ``solve`` from there (a
     start that meets the target comes back as it is). Returns ((the polished solution, its
     clearance, its Attempt) if it converged clear, else None; the steps and iterations used;
     the polish's restarts). A clearing that stopped short of clear is polished all the same: from
-    near the target the polish often finishes it. ``query``: solve's position, direction and options."""
+    near the target the polish often finishes it. ``target``: ``_solver.target_values`` of the
+    query; ``query``: solve's position, direction and options."""
     position, direction, options = query
     arrays = arrays_of(robot)
-    kind, row = target
+    values, kind = target
     params = pack_clear_params(kind, margin + CLEAR_EXTRA * robot.reach, margin, met.tol, min(CLEAR_STEPS, left))
     start = np.empty((len(robot.segments), 3))
-    steps = abs(int(clear_configuration(arrays.blob, met.configuration.as_array(), row, params, scene.spheres()[1], arrays.body, start)))
+    steps = abs(int(clear_configuration(arrays.blob, met.configuration.as_array(), np.array(values), params, scene.spheres()[1], arrays.body, start)))
     if steps >= left:
         return None, steps, 0
     start.setflags(write=False)

@@ -28,9 +28,11 @@ from typing import NamedTuple
 import numpy as np
 
 from ._jit import entry_kernel, kernel, leaf_kernel
+from .arrays import copy1, copy2
 from .clearance import segment_clearance
+from .entry import checked_target
 from .geometry import forward_frames
-from .layout import DIRECTION_TOL, Col, Kind, TargetKind, read_blob, read_clear_params
+from .layout import DIRECTION_TOL, TARGET_WIDTH, Col, Fault, Kind, TargetKind, read_blob, read_clear_params
 from .lsq import broyden_update, damped_step
 from .varmodel import FD_STEP
 
@@ -202,11 +204,9 @@ def _met(task, err, rows, r):
 def _fd_jacobian(task, cv, cw, rows):
     """cw.jac = ∂rows/∂x at cw.x by forward differences (cw.r: the rows there)."""
     for j in range(cv.nx):
-        for i in range(cv.nx):
-            cw.xt[i] = cw.x[i]
+        copy1(cw.xt, cw.x, cv.nx)
         cw.xt[j] += FD_STEP
-        for i in range(rows):
-            cw.rt[i] = cw.r[i]
+        copy1(cw.rt, cw.r, rows)
         _rows(task, cv, cw.xt, cw.cfg, cw.rt, cv.seg_of[j])
         for i in range(rows):
             cw.jac[i, j] = (cw.rt[i] - cw.r[i]) / FD_STEP
@@ -274,10 +274,8 @@ def _descend(task, cv, cw, rows, max_steps):
         if trial < merit:
             broyden_update(cw.jac, cw.x, cw.xt, cw.r, cw.rt, rows)
             exact = False
-            for j in range(cv.nx):
-                cw.x[j] = cw.xt[j]
-            for i in range(rows):
-                cw.r[i] = cw.rt[i]
+            copy1(cw.x, cw.xt, cv.nx)
+            copy1(cw.r, cw.rt, rows)
             merit, err = trial, trial_err
             mu = max(0.3 * mu, 1e-12)
         else:
@@ -293,9 +291,7 @@ def _step(task, cv, cw, rows, mu):
     """The damped step dx at x, computed again without the motions that would push a variable
     on its limit outwards (the active set: a bending vector on its disc's rim keeps only its
     motion along the rim, a length at an end of its range stays there)."""
-    for i in range(rows):
-        for j in range(cv.nx):
-            cw.use[i, j] = cw.jac[i, j]
+    copy2(cw.use, cw.jac)
     if not damped_step(cw.use, cw.r, rows, cv.nx, mu, cw.dx, cw.work):
         return False
     dropped = False
@@ -321,17 +317,22 @@ def _step(task, cv, cw, rows, mu):
 @entry_kernel
 def clear_configuration(blob: np.ndarray, cfg: np.ndarray, target: np.ndarray, params: np.ndarray, spheres: np.ndarray, body: np.ndarray,
                         out: np.ndarray) -> int:
-    """From the configuration ``cfg`` (n, 3), a nearby one that meets ``target`` (TARGET_WIDTH,)
-    with every segment's body ``goal`` clear of the spheres (k, 4), into ``out`` (n, 3);
-    ``params`` (N_CLEAR_PARAMS,): ClearParam. Returns the steps taken, negated when no such
-    configuration was reached (``out`` then holds the last point)."""
+    """From the configuration ``cfg`` (n, 3), a nearby one that meets ``target`` (TARGET_WIDTH,
+    checked and normalized as the solves' are: ``entry.checked_target``) with every segment's
+    body ``goal`` clear of the spheres (k, 4), into ``out`` (n, 3); ``params`` (N_CLEAR_PARAMS,):
+    ClearParam. Returns the steps taken, negated when no such configuration was reached (``out``
+    then holds the last point, or ``cfg`` for a target that fails the check)."""
     base, table = read_blob(blob)
+    kind, goal, margin, tol, max_steps = read_clear_params(params)
+    aim = np.empty(TARGET_WIDTH)
+    if checked_target(target, kind, aim) != Fault.NONE:
+        copy2(out, cfg)
+        return -1
     scale = 0.0
     for i in range(table.shape[0]):
         scale += table[i, Col.LENGTH_MAX]
     scale = max(scale, 1e-300)
-    kind, goal, margin, tol, max_steps = read_clear_params(params)
-    task = ClearTask(table, base, target, kind, spheres, body, goal, margin, tol, scale)
+    task = ClearTask(table, base, aim, kind, spheres, body, goal, margin, tol, scale)
     cv = _clear_vars(table, scale)
     rows = _pose_rows(kind) + table.shape[0]
     cw = _clear_work(cv, rows, cfg)
