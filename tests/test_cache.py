@@ -13,13 +13,15 @@ from fabrikc._core import _jit, entry, geometry
 from .conftest import ROOT
 
 _RUN = """
-import sys
+import gc, sys
 sys.path.insert(0, {pkg!r})
 import numpy as np
 from fabrikc._core import _jit, geometry
+gc.set_threshold(500, 7, 3)
 with _jit.compile_notice("test kernel"):
     frames = geometry.forward_frames(np.array([[0.0, 2.0, 2.0, 1.0, 1.0]]), np.eye(4), np.array([[0.5, 0.2, 2.0]]))
-print(repr(float(frames[1, 2, 3])))
+    inside = gc.get_threshold()
+print(repr(float(frames[1, 2, 3])), inside, gc.get_threshold())
 """
 
 
@@ -41,8 +43,10 @@ def test_an_edit_to_any_core_module_recompiles_and_only_a_compile_says_so(tmp_pa
     shutil.copytree(ROOT / "src" / "fabrikc", pkg / "fabrikc", ignore=shutil.ignore_patterns("__pycache__"))
     first, notice = _run(pkg)
     assert notice == ["fabrikc: compiling the test kernel (once per install; up to a minute on two cores) ..."]
-    again, notice = _run(pkg)  # cached: loaded, not compiled, and nothing said
-    assert (again, notice) == (first, [])
+    # While it compiled, the collector ran at the compile's thresholds; the caller's came back after.
+    assert first.endswith(f"{_jit.COMPILE_GC_THRESHOLDS} (500, 7, 3)")
+    again, notice = _run(pkg)  # cached: loaded, not compiled, nothing said, the thresholds untouched
+    assert notice == [] and again == first.replace(str(_jit.COMPILE_GC_THRESHOLDS), "(500, 7, 3)")
     # An edit to a module forward_frames only calls (not its own file): numba alone would
     # load the stale machine code; the core's stamp changes, so it compiles anew.
     with open(pkg / "fabrikc" / "_core" / "vec3.py", "a") as handle:

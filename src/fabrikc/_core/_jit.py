@@ -19,6 +19,7 @@ edit to any of them invalidates the whole cache at the next call.
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import sys
 from collections.abc import Callable, Iterator
@@ -29,7 +30,7 @@ from typing import Any, TypeVar
 from numba import njit as _numba_njit
 from numba.core import caching, event
 
-__all__ = ["entry_kernel", "kernel", "leaf_kernel", "inlined_kernel", "parallel_kernel", "CORE_DIR", "core_source_hash", "compile_notice"]
+__all__ = ["entry_kernel", "kernel", "leaf_kernel", "inlined_kernel", "parallel_kernel", "CORE_DIR", "core_source_hash", "compile_notice", "COMPILE_GC_THRESHOLDS"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -124,7 +125,9 @@ def inlined_kernel(func: F) -> F:
     For steps called from one place and for builders: every compiled function re-optimizes
     the machine code of all the functions it calls (numba links them in), so each level of
     calls costs compile time; and views built inside the allocating caller cost no
-    reference counts across a call.
+    reference counts across a call. Not for large bodies: numba copies an inlined body once
+    per block of it, each copy with all of its variables, so the time grows with blocks ×
+    variables (the finish's loop of 99 blocks and 1130 variables took 1.3 s to inline).
     """
     return njit(error_model="numpy", inline="always", **_INTERNAL)(func)
 
@@ -134,16 +137,26 @@ def parallel_kernel(func: F) -> F:
     return njit(cache=True, parallel=True, error_model="numpy", _nrt=True)(func)
 
 
+#: Python's collector thresholds while the core compiles. numba's compiler makes millions of
+#: short-lived objects (IR copied at every inlined call), and with the default thresholds
+#: the collector's full passes over them took about a tenth of the compile.
+COMPILE_GC_THRESHOLDS = (100_000, 20, 100)
+
+
 class _CompileNotice(event.Listener):
-    """Prints one line on stderr at the first compilation it hears of."""
+    """Prints one line on stderr at the first compilation it hears of, and from then on
+    collects garbage less often (the caller's thresholds kept in ``saved``)."""
 
     def __init__(self, what: str) -> None:
         self.what = what
         self.shown = False
+        self.saved: tuple[int, ...] = ()
 
     def on_start(self, ev: Any) -> None:
         if not self.shown:
             self.shown = True
+            self.saved = gc.get_threshold()
+            gc.set_threshold(*COMPILE_GC_THRESHOLDS)
             sys.stderr.write(f"fabrikc: compiling the {self.what} (once per install; up to a minute on two cores) ...\n")
             sys.stderr.flush()
 
@@ -156,7 +169,13 @@ def compile_notice(what: str) -> Iterator[None]:
     """Within this block, say on stderr once if numba compiles (not when it loads the cache).
 
     numba raises its ``numba:compile`` event only for a real compilation, after a
-    cache miss, so a warm install prints nothing.
+    cache miss, so a warm install prints nothing. While it compiles, the garbage collector
+    runs at :data:`COMPILE_GC_THRESHOLDS`; the caller's thresholds are restored on leaving.
     """
-    with event.install_listener("numba:compile", _CompileNotice(what)):
-        yield
+    notice = _CompileNotice(what)
+    try:
+        with event.install_listener("numba:compile", notice):
+            yield
+    finally:
+        if notice.shown:
+            gc.set_threshold(*notice.saved)

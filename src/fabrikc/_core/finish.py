@@ -165,10 +165,11 @@ def _residual(values, tgt, scale, r):
     return math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
 
 
-@inlined_kernel
+@leaf_kernel
 def _gauss_newton(fs, model, pb, err, max_steps, rec, ch):
     """The finish's iteration from a feasible x (merit err); returns (merit, steps, records) of
-    the best point (x, its residual fw.r)."""
+    the best point (x, its residual fw.r). A kernel of its own, not inlined: see
+    ``_jit.inlined_kernel`` on the compile time of inlining a large body."""
     fw = fs.fw
     lim = pb.lim
     tgt = pb.tgt
