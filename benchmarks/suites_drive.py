@@ -86,8 +86,8 @@ def _timed_loop():
     (about 30 ns a reading): each waypoint's own time inside the loop. Compiled once, here only."""
     import numba
 
-    from fabrikc._core.entry import _solve_row
-    from fabrikc._core.layout import DIRECTION_TOL, Info, Param, read_blob
+    from fabrikc._core.entry import info_converged, path_row, path_space
+    from fabrikc._core.layout import Param, read_blob
     from fabrikc._core.problem import Outputs
 
     clock = _clock()
@@ -102,15 +102,15 @@ def _timed_loop():
         current = start.copy()
         given = params.copy()
         tol = params[Param.TOL]
-        ts = np.zeros(2, dtype=np.int64)
+        now = np.zeros(2, dtype=np.int64)
+        space = path_space(table)
         for j in range(targets.shape[0]):
-            clock(monotonic, ts.ctypes.data)
-            t0 = ts[0] * 1_000_000_000 + ts[1]
-            _solve_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
-            clock(monotonic, ts.ctypes.data)
-            ns[j] = ts[0] * 1_000_000_000 + ts[1] - t0
-            info = info_out[j]
-            if info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.ORI_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0:
+            clock(monotonic, now.ctypes.data)
+            t0 = now[0] * 1_000_000_000 + now[1]
+            path_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], space)
+            clock(monotonic, now.ctypes.data)
+            ns[j] = now[0] * 1_000_000_000 + now[1] - t0
+            if info_converged(info_out[j], tol):
                 current[:, :] = cfg_out[j]
                 given[Param.DEFAULT_START] = 0.0
 

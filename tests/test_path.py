@@ -58,11 +58,12 @@ def test_a_smooth_path_is_followed_without_jumps(case2):
 
 
 def test_each_waypoint_starts_from_the_previous_solution(case1):
+    # with a baseline method every waypoint is one solve from the last solution
     _cfgs, P, Z = smooth_path(case1, 3, 40, np.random.default_rng(2))
-    res = fabrikc.solve_path(case1, P, Z)
+    res = fabrikc.solve_path(case1, P, Z, method="dls")
     previous = None
     for i in range(len(P)):
-        one = fabrikc.solve(case1, P[i], Z[i], initial=previous)
+        one = fabrikc.solve(case1, P[i], Z[i], initial=previous, method="dls")
         assert one.converged == bool(res.converged[i]) and one.iterations == res.iterations[i]
         assert np.abs(one.configuration.as_array() - res.configurations[i]).max() <= 1e-9
         previous = one if one.converged else previous
@@ -70,6 +71,66 @@ def test_each_waypoint_starts_from_the_previous_solution(case1):
     # the first waypoint, from the default start, has no step; each later one its change
     assert res.step[0] == 0.0
     assert np.allclose(res.step[1:], fabrikc.step_sizes(case1, res.configurations[:-1], res.configurations[1:]))
+
+
+def _bends(robot, cfg):
+    """Bend vectors θ (cos δ, sin δ) / θ_max of a configuration (n, 3): (u_x of every segment, u_y of every segment)."""
+    tmax = np.radians([s.max_bend_deg for s in robot.segments])
+    return np.concatenate([cfg[:, 0] * np.cos(cfg[:, 1]) / tmax, cfg[:, 0] * np.sin(cfg[:, 1]) / tmax])
+
+
+def _stationarity(robot, before, after, p, z):
+    """The tracker's problem checked separately, by the reference forward kinematics: from
+    the configuration ``before`` to ``after``, min |u - u*|² over range-normalized bend
+    vectors u (u* = u_before / (1 + β)) with the tip on (p, z). Returns (the part of u - u*
+    in the null space of the rows' Jacobian, which is zero at the optimum (no bend on its
+    limit), the rows' largest error)."""
+    m = robot.n_segments
+    tmax = np.radians([s.max_bend_deg for s in robot.segments])
+    lengths = after[:, 2]
+    e1 = np.cross(z, [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(z, e1)
+
+    def rows(u):
+        a, b = u[:m] * tmax, u[m:] * tmax
+        tp, tz = tip_poses(robot, np.stack([np.hypot(a, b), np.arctan2(b, a), lengths], 1)[None])
+        return np.concatenate([tp[0] - p, 100.0 * np.array([tz[0] @ e1, tz[0] @ e2])])
+
+    u = _bends(robot, after)
+    goal = _bends(robot, before) / (1.0 + fabrikc._core.tracking.TRACK_PULL)
+    jac = np.array([(rows(u + 1e-7 * np.eye(2 * m)[j]) - rows(u)) / 1e-7 for j in range(2 * m)]).T
+    null = np.eye(2 * m) - np.linalg.pinv(jac) @ jac
+    return np.abs(null @ (u - goal)).max(), np.abs(rows(u)).max()
+
+
+def test_a_redundant_robot_moves_to_the_nearest_shape_pulled_straight(case1):
+    """The tracker's answer at a waypoint is the optimum of its problem (checked separately),
+    and a smooth path is followed with steps of its own size."""
+    cfgs, P, Z = smooth_path(case1, 4, 100, np.random.default_rng(7))
+    res = fabrikc.solve_path(case1, P, Z, initial=cfgs[0])
+    assert res.converged.all() and not res.jump.any() and res.restarts.max() == 0
+    p, z = tip_poses(case1, res.configurations)
+    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
+    assert res.step.max() <= 2 * fabrikc.step_sizes(case1, cfgs[:-1], cfgs[1:]).max()
+    inside = np.flatnonzero((res.configurations[1:, :, 0] < np.radians(85.0)).all(axis=1)) + 1  # no bend on a limit
+    assert len(inside) >= 50
+    for i in inside[:: len(inside) // 5]:
+        off, err = _stationarity(case1, res.configurations[i - 1], res.configurations[i], P[i], Z[i])
+        assert off <= 2e-4 and err <= 1e-3, i
+
+
+def test_the_tracker_keeps_the_limits():
+    # the path's own shapes have the middle segment on its 30° limit all along
+    robot = fabrikc.Robot((fabrikc.Segment.continuum(50.0, 90.0), fabrikc.Segment.continuum(40.0, 30.0), fabrikc.Segment.continuum(30.0, 90.0)))
+    cfgs, _P, _Z = smooth_path(robot, 4, 100, np.random.default_rng(8))
+    cfgs[:, 1, 0] = np.radians(30.0)
+    P, Z = tip_poses(robot, cfgs)
+    res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
+    assert res.converged.all()
+    p, z = tip_poses(robot, res.configurations)
+    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
+    assert (res.configurations[:, :, 0] <= np.radians([90.0, 30.0, 90.0]) + 1e-9).all()
 
 
 def test_a_jump_is_reported(case1):

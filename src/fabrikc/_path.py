@@ -101,6 +101,11 @@ def solve_path(
 ) -> PathResult:
     """Solve the waypoints of a path in order, each from the last converged solution before it.
 
+    With method ``"fabrikc"`` a waypoint goes to the nearest solution, its bends pulled 1 %
+    towards straight so that they keep away from their limits (``_core.tracking``: a few
+    Gauss–Newton steps that keep to the target), and to the whole solver from the same start
+    where that does not meet it; the other methods solve every waypoint by themselves.
+
     Args:
         robot: The robot.
         positions: (N, 3) waypoint tip positions, robot units.

@@ -22,14 +22,15 @@ from .baselines import baseline_space, solve_baseline
 from .geometry import forward_frames
 from .chain import angles_from_chain, cfg_from_params, topology
 from .constraints import limits_of
-from .layout import DIRECTION_TOL, N_INFO, TARGET_WIDTH, TargetKind, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, MethodCode, Param, read_blob, read_params, read_snapshot, write_info
+from .layout import DIRECTION_TOL, N_INFO, TARGET_WIDTH, TargetKind, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, KernelInfo, MethodCode, Param, Unreachable, read_blob, read_params, read_snapshot, write_info
 from .paper import paper_space, solve_paper
 from .problem import Outputs, Problem, Records, problem_of, scaled_norm
 from .strategy import fabrikc_space, solve_fabrikc
 from .target import target_of
+from .tracking import track, track_space
 from .vec3 import cross, dot
 
-__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target"]
+__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target", "path_space", "path_row", "info_converged"]
 
 
 @kernel
@@ -310,12 +311,41 @@ def solve_many(blob: Array, targets: Array, starts: Array, params: Array, cfg_ou
     current = starts[0].copy()
     given = params.copy()
     tol = params[Param.TOL]
+    ts = path_space(table)
     for j in range(targets.shape[0]):
-        _solve_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
-        info = info_out[j]
-        if info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.ORI_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0:  # _options.is_converged
+        path_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], ts)
+        if info_converged(info_out[j], tol):
             copy2(current, cfg_out[j])  # an element loop: a slice assignment here would be a parallel region per waypoint
             given[Param.DEFAULT_START] = 0.0
+
+
+@leaf_kernel
+def info_converged(info, tol):
+    """Whether a verified row's info (N_INFO,) meets its target (``_options.is_converged``)."""
+    return info[Info.POS_ERR] <= tol and info[Info.DIR_ERR] <= DIRECTION_TOL and info[Info.ORI_ERR] <= DIRECTION_TOL and info[Info.LIMITS_OK] != 0.0
+
+
+@kernel
+def path_space(table):
+    """The tracker's space (``tracking.TrackSpace``) for a robot table, built once per path."""
+    return track_space(limits_of(table, topology(table)))
+
+
+@kernel
+def path_row(table, base, target, start, params, out, info, ts):
+    """One waypoint of a path (``solve_many``, chained) from ``start``, the last converged
+    solution: by the tracker (``tracking.track``; ts: :func:`path_space`) where the start is
+    a solution's and the method FABRIKc's, verified like any solve; by the whole solver from
+    the same start where the tracker does not meet the target (or the start is the default one)."""
+    pr = _prepare(table, base, start, target, params, out, info)
+    pb = pr.pb
+    if params[Param.DEFAULT_START] == 0.0 and pb.opts.method == MethodCode.FABRIKC.value and pb.topo.m > 0 and pb.unreachable == Unreachable.NO.value:
+        met, n = track(pb, ts, pr.start)
+        if met:
+            _report(pr, KernelInfo(n, 0, n, 0, 0, Unreachable.NO.value))
+            if info_converged(info, pb.opts.tol):
+                return
+    _solve_any(pr)
 
 
 @kernel
