@@ -22,12 +22,12 @@ from ._batch import batch_arrays, cleared_arrays, target_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import solve_many
-from ._core.layout import N_INFO, TargetKind, pack_params
+from ._core.layout import N_INFO, Param, TargetKind, pack_params
 from ._errors import InputError
 from ._model import Robot, SegmentType
 from ._options import DEFAULT_MAX_ITER, Method, check_options
 from ._results import BatchResult
-from ._scene import Obstacle, Scene
+from ._scene import Obstacle, Scene, as_scene
 from ._avoid import DEFAULT_SEEDS
 from ._solver import initial_array, target_kind
 
@@ -118,8 +118,9 @@ def solve_path(
             :data:`DEFAULT_MAX_STEP`).
         tol, max_iter, method: As for :func:`~fabrikc.solve`, for every waypoint.
         obstacles, margin, seeds: As for :func:`~fabrikc.solve`: every waypoint is solved
-            among the obstacles, from the last converged (clear) solution, one call each; a
-            waypoint whose solution from there collides is solved from the seed bank, and its
+            among the obstacles, from the last converged (clear) solution, one call each (with
+            method ``"fabrikc"`` the tracker's solution is kept where it is clear by the
+            margin); a waypoint whose solution from there collides is solved from the seed bank, and its
             step says how far the robot had to move (``jump``). ``clearance`` and
             ``in_collision`` as in :class:`BatchResult`.
     """
@@ -137,7 +138,8 @@ def solve_path(
     cfg = np.empty((n, robot.n_segments, 3))
     info = np.empty((n, N_INFO))
     if obstacles is not None:
-        clear = _among(robot, targets, kind, initial, (obstacles, margin, seeds), {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
+        tracked = pack_params(kind, tol, max_iter, code, False) if method == "fabrikc" else None
+        clear = _among(robot, targets, (kind, tracked), initial, (obstacles, margin, seeds), {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
         fields = cleared_arrays(cfg, info, tol, clear, margin)
     else:
         if n:
@@ -157,16 +159,25 @@ def solve_path(
                       tendon_step=tendon_step, has_orientation=kind == TargetKind.POSE.value, **fields)
 
 
-def _among(robot: Robot, targets: np.ndarray, kind: int, initial: Any, among: tuple[Any, float, int], options: dict[str, Any],
-           cfg: np.ndarray, info: np.ndarray) -> np.ndarray:
+def _among(robot: Robot, targets: np.ndarray, kinds: tuple[int, np.ndarray | None], initial: Any, among: tuple[Any, float, int],
+           options: dict[str, Any], cfg: np.ndarray, info: np.ndarray) -> np.ndarray:
     """The waypoints solved among obstacles one call each, from the last converged one (into
-    cfg (N, n, 3) and info (N, N_INFO)); returns their clearance rows (N, 4)."""
+    cfg (N, n, 3) and info (N, N_INFO)); returns their clearance rows (N, 4). kinds: the
+    TargetKind value and, for the path tracker, the packed params of its blind solve: a
+    waypoint whose tracked solution from the last one is clear by the margin keeps it."""
     from ._solver import solve
 
     obstacles, margin, seeds = among
+    kind, tracked = kinds
+    scene = as_scene(obstacles, robot.units)
     clear = np.empty((targets.shape[0], 4))
     start = initial
     for k in range(targets.shape[0]):
+        done = None if tracked is None or start is None else _tracked_clear(robot, targets[k], initial_array(robot, start), tracked, scene, margin)
+        if done is not None:
+            info[k], cfg[k], clear[k] = done
+            start = cfg[k].copy()
+            continue
         z, orientation = row_target(targets[k], kind)
         r = solve(robot, targets[k, :3], z, initial=start, obstacles=obstacles, margin=margin, seeds=seeds, orientation=orientation, **options)
         info[k] = r._out[:N_INFO]
@@ -175,6 +186,26 @@ def _among(robot: Robot, targets: np.ndarray, kind: int, initial: Any, among: tu
         if r.converged:
             start = r
     return clear
+
+
+def _tracked_clear(robot: Robot, row: np.ndarray, start: np.ndarray, params: np.ndarray, scene: Scene,
+                   margin: float) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float, float]] | None:
+    """The waypoint ``row`` by the path tracker from ``start`` (n, 3), as without obstacles:
+    (info (N_INFO,), configuration (n, 3), clearance row) if it converges with the body clear
+    by ``margin``, else None."""
+    from ._clearance import clearance
+    from ._model import Configuration
+
+    cfg = np.empty((1, robot.n_segments, 3))
+    info = np.empty((1, N_INFO))
+    with compile_notice("batch solver"):
+        solve_many(arrays_of(robot).blob, row[None], start[None], params, cfg, info, True)
+    if not batch_arrays(cfg, info, float(params[Param.TOL]))["converged"][0]:
+        return None
+    near = clearance(robot, Configuration.from_array(robot, cfg[0]), scene)
+    if not near.distance >= margin:
+        return None
+    return info[0], cfg[0], near.as_row()
 
 
 def _previous(cfg: np.ndarray, converged: np.ndarray, start: np.ndarray, has_start: bool) -> np.ndarray:
