@@ -234,14 +234,17 @@ def _begin(pb, ts, start):
 @leaf_kernel
 def track(pb, ts, start):
     """Solve pb's target from ``start`` (n, 3), the last waypoint's solution, by the tracker's
-    steps into pb.out.cfg; returns (met, steps). pb.out.cfg is written only when met.
+    steps into pb.out.cfg; returns (met, steps). pb.out.cfg is written only when met; not
+    met at once for a robot with no more variables than the target has rows.
 
     The Jacobian is measured at the first step and after a step that did not halve the
     rows' norm; Broyden's update refreshes it otherwise (``lsq.broyden_update``)."""
     var = ts.var
     nx = var.nx
-    _begin(pb, ts, start)
     tt = _target_rows(pb.tgt)
+    if nx <= tt.rows:
+        return False, 0  # no self-motion to choose along: the whole solver's warm finish is the same answer, sooner
+    _begin(pb, ts, start)
     model = TipModel(var, pb.base, (0.0, 0.0, 1.0), ts.ch.L, ts.ch.S, ts.R)
     pos = _rows(model, tt, ts.x, ts.r)
     merit = _norm(ts.r, tt.rows)
