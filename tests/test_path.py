@@ -127,10 +127,13 @@ def test_the_tracker_keeps_the_limits():
     cfgs[:, 1, 0] = np.radians(30.0)
     P, Z = tip_poses(robot, cfgs)
     res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
-    assert res.converged.all()
+    assert res.converged.all() and not res.jump.any()
     p, z = tip_poses(robot, res.configurations)
     assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
     assert (res.configurations[:, :, 0] <= np.radians([90.0, 30.0, 90.0]) + 1e-9).all()
+    # where the tracker holds the limit its answer may lie far along what self-motion is left;
+    # the nearer answer of damped least squares is taken then (tracker alone: 3.99× here)
+    assert res.step.max() <= 2 * fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max()
 
 
 def test_a_jump_is_reported(case1):

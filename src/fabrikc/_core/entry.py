@@ -22,70 +22,15 @@ from .baselines import baseline_space, solve_baseline
 from .geometry import forward_frames
 from .chain import angles_from_chain, cfg_from_params, topology
 from .constraints import limits_of
-from .layout import DIRECTION_TOL, N_INFO, TARGET_WIDTH, TargetKind, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, KernelInfo, MethodCode, Param, Unreachable, read_blob, read_params, read_snapshot, write_info
+from .layout import DIRECTION_TOL, N_INFO, TARGET_WIDTH, TargetKind, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, KernelInfo, MethodCode, Param, SolveOptions, Unreachable, read_blob, read_params, read_snapshot, write_info
 from .paper import paper_space, solve_paper
-from .problem import Outputs, Problem, Records, problem_of, scaled_norm
+from .problem import Outputs, Problem, Records, problem_of
 from .strategy import fabrikc_space, solve_fabrikc
 from .target import target_of
-from .tracking import track, track_space
-from .vec3 import cross, dot
+from .tracking import TRACK_GUARD, TRACK_GUARD_FLOOR, track, track_space
+from .check import verify
 
-__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target", "path_space", "path_row", "info_converged"]
-
-
-@kernel
-def verify(table, base, cfg, target, kind, info):
-    """Fill info's POS_ERR, DIR_ERR, ORI_ERR, LIMITS_OK, TIP, TIP_DIR and TIP_X from the forward
-    kinematics of cfg, for a target row (TARGET_WIDTH,) of the TargetKind value ``kind``."""
-    frames = forward_frames(table, base, cfg)
-    n = table.shape[0]
-    tip = frames[n]
-    info[Info.POS_ERR] = scaled_norm((tip[0, 3] - target[0], tip[1, 3] - target[1], tip[2, 3] - target[2]))  # finite for huge targets
-    info[Info.DIR_ERR] = _direction_error(tip, target) if kind != TargetKind.POSITION.value else 0.0
-    info[Info.ORI_ERR] = _rotation_angle(tip, target) if kind == TargetKind.POSE.value else 0.0
-    ok = True
-    for i in range(n):
-        ln = cfg[i, 2]
-        if ln < table[i, Col.LENGTH_MIN] - 1e-9 or ln > table[i, Col.LENGTH_MAX] + 1e-9:
-            ok = False
-        if table[i, Col.KIND] == Kind.CONTINUUM.value and (cfg[i, 0] < -1e-9 or cfg[i, 0] > table[i, Col.BEND_LIMIT] + 1e-9):
-            ok = False
-    info[Info.LIMITS_OK] = 1.0 if ok else 0.0
-    for r in range(3):
-        info[Info.TIP + r] = tip[r, 3]
-        info[Info.TIP_DIR + r] = tip[r, 2]
-        info[Info.TIP_X + r] = tip[r, 0]
-
-
-@leaf_kernel
-def _direction_error(tip, target):
-    """The angle (rad) between the tip's z axis and the target direction target[3:6]."""
-    zx = target[3]
-    zy = target[4]
-    zz = target[5]
-    zn = math.sqrt(zx * zx + zy * zy + zz * zz)
-    cx = tip[1, 2] * zz - tip[2, 2] * zy
-    cy = tip[2, 2] * zx - tip[0, 2] * zz
-    cz = tip[0, 2] * zy - tip[1, 2] * zx
-    dot = tip[0, 2] * zx + tip[1, 2] * zy + tip[2, 2] * zz
-    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz) / zn, dot / zn)
-
-
-@leaf_kernel
-def _rotation_angle(tip, target):
-    """The angle (rad) of M = R_tipᵀ R*, R* = [x̂*, ẑ* × x̂*, ẑ*] (target[6:9] = x̂*, target[3:6]
-    = ẑ*, orthonormal): atan2(|vee(M - Mᵀ)|/2, (tr M - 1)/2), accurate near 0 and near π."""
-    z = (target[3], target[4], target[5])
-    x = (target[6], target[7], target[8])
-    y = cross(z, x)
-    tx = (tip[0, 0], tip[1, 0], tip[2, 0])
-    ty = (tip[0, 1], tip[1, 1], tip[2, 1])
-    tz = (tip[0, 2], tip[1, 2], tip[2, 2])
-    sx = 0.5 * (dot(tz, y) - dot(ty, z))  # (M - Mᵀ)/2 with M[a, c] = (tip axis a)·(target axis c)
-    sy = 0.5 * (dot(tx, z) - dot(tz, x))
-    sz = 0.5 * (dot(ty, x) - dot(tx, y))
-    trace = dot(tx, x) + dot(ty, y) + dot(tz, z)
-    return math.atan2(math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (trace - 1.0))
+__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target", "path_space", "path_row", "info_converged", "step_size"]
 
 
 @kernel
@@ -336,16 +281,63 @@ def path_row(table, base, target, start, params, out, info, ts):
     """One waypoint of a path (``solve_many``, chained) from ``start``, the last converged
     solution: by the tracker (``tracking.track``; ts: :func:`path_space`) where the start is
     a solution's and the method FABRIKc's, verified like any solve; by the whole solver from
-    the same start where the tracker does not meet the target (or the start is the default one)."""
+    the same start where the tracker does not meet the target (or the start is the default
+    one). An answer that moves more than TRACK_GUARD × the last waypoint's step is compared
+    with the nearest one damped least squares finds from the same start (:func:`_nearer`)."""
     pr = _prepare(table, base, start, target, params, out, info)
     pb = pr.pb
-    if params[Param.DEFAULT_START] == 0.0 and pb.opts.method == MethodCode.FABRIKC.value and pb.topo.m > 0 and pb.unreachable == Unreachable.NO.value:
+    tracking = params[Param.DEFAULT_START] == 0.0 and pb.opts.method == MethodCode.FABRIKC.value and pb.topo.m > 0 and pb.unreachable == Unreachable.NO.value
+    met = False
+    if tracking:
         met, n = track(pb, ts, pr.start)
         if met:
             _report(pr, KernelInfo(n, 0, n, 0, 0, Unreachable.NO.value))
-            if info_converged(info, pb.opts.tol):
-                return
-    _solve_any(pr)
+    if not (met and info_converged(info, pb.opts.tol)):
+        _solve_any(pr)
+    if tracking and info_converged(info, pb.opts.tol):
+        step = step_size(table, pr.start, pb.out.cfg)
+        last = ts.last[0]
+        if last >= 0.0 and step > TRACK_GUARD * max(last, TRACK_GUARD_FLOOR) and not pb.tgt.has_roll:
+            step = _nearer(pr, step)
+        ts.last[0] = step
+
+
+@kernel
+def _nearer(pr, step):
+    """The answer in pr.pb.out (its step ``step`` from pr.start) or damped least squares' from
+    pr.start (the baseline, its nearest solution, without the tracker's pull), whichever is
+    converged and nearer; returns the step of the one kept."""
+    pb = pr.pb
+    kept_cfg = pb.out.cfg.copy()
+    kept_info = pr.info.copy()
+    opts = SolveOptions(pb.opts.tol, pb.opts.max_iter, MethodCode.DLS.value, pb.opts.switch)
+    dls = Prepared(Problem(pb.table, pb.topo, pb.lim, pb.base, pb.tgt, opts, pb.out, pb.unreachable), pr.start, pr.target, pr.info)
+    kinfo, _rec = solve_baseline(dls.pb, baseline_space(pb.lim, pb.tgt.has_dir), pr.start, Records(0, 0))
+    _report(dls, kinfo)
+    if info_converged(pr.info, pb.opts.tol):
+        near = step_size(pb.table, pr.start, pb.out.cfg)
+        if near < step:
+            return near
+    copy2(pb.out.cfg, kept_cfg)
+    for i in range(kept_info.shape[0]):
+        pr.info[i] = kept_info[i]
+    return step
+
+
+@leaf_kernel
+def step_size(table, a, b):
+    """``_path.step_sizes`` of configurations a, b (n, 3): the L∞ change in bend vectors
+    θ (cos δ, sin δ) / θ_max and lengths / their range."""
+    big = 0.0
+    for i in range(table.shape[0]):
+        if table[i, Col.KIND] == Kind.CONTINUUM.value:
+            scale = 1.0 / table[i, Col.BEND_LIMIT]
+            big = max(big, abs(b[i, 0] * math.cos(b[i, 1]) - a[i, 0] * math.cos(a[i, 1])) * scale)
+            big = max(big, abs(b[i, 0] * math.sin(b[i, 1]) - a[i, 0] * math.sin(a[i, 1])) * scale)
+        span = table[i, Col.LENGTH_MAX] - table[i, Col.LENGTH_MIN]
+        if span > 0.0:
+            big = max(big, abs(b[i, 2] - a[i, 2]) / span)
+    return big
 
 
 @kernel

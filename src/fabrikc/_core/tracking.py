@@ -24,7 +24,10 @@ Jacobian A by forward differences, ``varmodel``), with d = u* - u:
 a row added for every limit the step would cross (a bend's radial component held on its
 disc, a length on its bound). The waypoint is met when the rows are within half the
 tolerances and the step has come to rest; otherwise (a singular shape, a limit too many,
-TRACK_STEPS spent) the caller solves it from u₀ with the whole solver.
+TRACK_STEPS spent) the caller solves it from u₀ with the whole solver. Holding a limit leaves
+one dimension less of self-motion, and the solution on the limit may lie far along it: an
+answer that moves more than TRACK_GUARD × the last waypoint's step is compared with damped
+least squares' from u₀, the nearer kept (``entry.path_row``).
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ from .target import roll_error
 from .varmodel import FD_STEP, TipModel, Vars, pack_vars, tip_of, unpack_vars, variables
 from .vec3 import cross, dot, unit_or
 
-__all__ = ["TRACK_PULL", "TRACK_STEPS", "TRACK_REST", "TrackSpace", "track_space", "track"]
+__all__ = ["TRACK_PULL", "TRACK_STEPS", "TRACK_REST", "TRACK_GUARD", "TRACK_GUARD_FLOOR", "TrackSpace", "track_space", "track"]
 
 #: β: the pull of the bends towards straight, per waypoint, in normalized coordinates.
 TRACK_PULL = 0.01
@@ -52,6 +55,12 @@ TRACK_PULL = 0.01
 TRACK_STEPS = 8
 #: A step (L∞, normalized coordinates) below which the waypoint's optimum is reached.
 TRACK_REST = 1e-3
+#: A path's waypoint that moves more than TRACK_GUARD × the last waypoint's step (or than
+#: TRACK_GUARD_FLOOR, the larger) is compared with damped least squares' nearest answer:
+#: where the tracker holds a limit its self-motion is one dimension less, and the solution
+#: it lands on can lie far along it.
+TRACK_GUARD = 3.0
+TRACK_GUARD_FLOOR = 1e-3
 #: λ relative to the trace of A Aᵀ: a regularization, not a damping.
 _LAMBDA = 1e-12
 
@@ -62,6 +71,7 @@ class TrackSpace(NamedTuple):
     var: Vars
     ch: Chain
     R: np.ndarray  # (3, 3) the tip frame after tip_of
+    last: np.ndarray  # (1,) the path's last waypoint's step (entry.path_row), -1 before the first
     w: np.ndarray  # (nx,) u = w·x: 1/θ_max per bend component, reach/range per length
     x: np.ndarray  # (nx,) the variables
     u: np.ndarray  # (nx,) x in normalized coordinates (w·x)
@@ -98,7 +108,7 @@ def track_space(lim):
     ch, _f, _r = chain_in(np.zeros(cf), 0, np.zeros((cr, 3)), 0, m)
     vec = np.empty((8, nx))
     rows = np.empty((2, 6))
-    return TrackSpace(var, ch, np.empty((3, 3)), vec[0], vec[1], vec[2], vec[3], vec[4], vec[5], vec[6], vec[7], rows[0], rows[1],
+    return TrackSpace(var, ch, np.empty((3, 3)), np.full(1, -1.0), vec[0], vec[1], vec[2], vec[3], vec[4], vec[5], vec[6], vec[7], rows[0], rows[1],
                       np.empty((6 + nx, nx)), np.empty(6 + nx), np.empty((6 + nx, 7 + nx)))
 
 
