@@ -163,8 +163,10 @@ def _among(robot: Robot, targets: np.ndarray, kinds: tuple[int, np.ndarray | Non
            options: dict[str, Any], cfg: np.ndarray, info: np.ndarray) -> np.ndarray:
     """The waypoints solved among obstacles one call each, from the last converged one (into
     cfg (N, n, 3) and info (N, N_INFO)); returns their clearance rows (N, 4). kinds: the
-    TargetKind value and, for the path tracker, the packed params of its blind solve: a
-    waypoint whose tracked solution from the last one is clear by the margin keeps it."""
+    TargetKind value and, for the path tracker, the packed params of its blind solve: the
+    path as without obstacles is kept up to its first waypoint that is not solved clear by
+    the margin (:func:`_blind_prefix`), and after it a waypoint whose tracked solution from
+    the last one is clear keeps it."""
     from ._solver import solve
 
     obstacles, margin, seeds = among
@@ -172,7 +174,11 @@ def _among(robot: Robot, targets: np.ndarray, kinds: tuple[int, np.ndarray | Non
     scene = as_scene(obstacles, robot.units)
     clear = np.empty((targets.shape[0], 4))
     start = initial
-    for k in range(targets.shape[0]):
+    first = 0
+    if tracked is not None:
+        first = _blind_prefix(robot, targets, initial, tracked, (scene, margin), (cfg, info, clear))
+        start = cfg[first - 1].copy() if first else initial
+    for k in range(first, targets.shape[0]):
         done = None if tracked is None or start is None else _tracked_clear(robot, targets[k], initial_array(robot, start), tracked, scene, margin)
         if done is not None:
             info[k], cfg[k], clear[k] = done
@@ -186,6 +192,26 @@ def _among(robot: Robot, targets: np.ndarray, kinds: tuple[int, np.ndarray | Non
         if r.converged:
             start = r
     return clear
+
+
+def _blind_prefix(robot: Robot, targets: np.ndarray, initial: Any, params: np.ndarray, among: tuple[Scene, float],
+                  out: tuple[np.ndarray, np.ndarray, np.ndarray]) -> int:
+    """The path solved as without obstacles (one chained call, as :func:`solve_path` does)
+    into out's configurations (N, n, 3), infos (N, N_INFO) and clearance rows (N, 4); returns
+    how many waypoints from the first converge with the body clear by the margin."""
+    from ._clearance import clearance_rows
+
+    scene, margin = among
+    cfg, info, clear = out
+    blind = params.copy()
+    blind[Param.DEFAULT_START] = 1.0 if initial is None else 0.0
+    with compile_notice("batch solver"):
+        solve_many(arrays_of(robot).blob, targets, initial_array(robot, initial)[None], blind, cfg, info, True)
+    rows = clearance_rows(robot, cfg, scene)
+    good = batch_arrays(cfg, info, float(params[Param.TOL]))["converged"] & (rows[:, 0] >= margin)
+    first = len(good) if good.all() else int(np.argmin(good))
+    clear[:first] = rows[:first]
+    return first
 
 
 def _tracked_clear(robot: Robot, row: np.ndarray, start: np.ndarray, params: np.ndarray, scene: Scene,
