@@ -179,10 +179,9 @@ def _among(robot: Robot, targets: np.ndarray, kinds: tuple[int, np.ndarray | Non
         first = _blind_prefix(robot, targets, initial, tracked, (scene, margin), (cfg, info, clear))
         start = cfg[first - 1].copy() if first else initial
     for k in range(first, targets.shape[0]):
-        done = None if tracked is None or start is None else _tracked_clear(robot, targets[k], initial_array(robot, start), tracked, scene, margin)
-        if done is not None:
-            info[k], cfg[k], clear[k] = done
-            start = cfg[k].copy()
+        one = (cfg[k : k + 1], info[k : k + 1], clear[k : k + 1])
+        if tracked is not None and start is not None and _blind_prefix(robot, targets[k : k + 1], start, tracked, (scene, margin), one):
+            start = cfg[k].copy()  # the tracked solution from the last one is clear
             continue
         z, orientation = row_target(targets[k], kind)
         r = solve(robot, targets[k, :3], z, initial=start, obstacles=obstacles, margin=margin, seeds=seeds, orientation=orientation, **options)
@@ -197,8 +196,9 @@ def _among(robot: Robot, targets: np.ndarray, kinds: tuple[int, np.ndarray | Non
 def _blind_prefix(robot: Robot, targets: np.ndarray, initial: Any, params: np.ndarray, among: tuple[Scene, float],
                   out: tuple[np.ndarray, np.ndarray, np.ndarray]) -> int:
     """The path solved as without obstacles (one chained call, as :func:`solve_path` does)
-    into out's configurations (N, n, 3), infos (N, N_INFO) and clearance rows (N, 4); returns
-    how many waypoints from the first converge with the body clear by the margin."""
+    from ``initial`` into out's configurations (N, n, 3), infos (N, N_INFO) and clearance rows
+    (N, 4); returns how many waypoints from the first converge with the body clear by the
+    margin (one waypoint: whether its tracked solution is clear)."""
     from ._clearance import clearance_rows
 
     scene, margin = among
@@ -212,26 +212,6 @@ def _blind_prefix(robot: Robot, targets: np.ndarray, initial: Any, params: np.nd
     first = len(good) if good.all() else int(np.argmin(good))
     clear[:first] = rows[:first]
     return first
-
-
-def _tracked_clear(robot: Robot, row: np.ndarray, start: np.ndarray, params: np.ndarray, scene: Scene,
-                   margin: float) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float, float]] | None:
-    """The waypoint ``row`` by the path tracker from ``start`` (n, 3), as without obstacles:
-    (info (N_INFO,), configuration (n, 3), clearance row) if it converges with the body clear
-    by ``margin``, else None."""
-    from ._clearance import clearance
-    from ._model import Configuration
-
-    cfg = np.empty((1, robot.n_segments, 3))
-    info = np.empty((1, N_INFO))
-    with compile_notice("batch solver"):
-        solve_many(arrays_of(robot).blob, row[None], start[None], params, cfg, info, True)
-    if not batch_arrays(cfg, info, float(params[Param.TOL]))["converged"][0]:
-        return None
-    near = clearance(robot, Configuration.from_array(robot, cfg[0]), scene)
-    if not near.distance >= margin:
-        return None
-    return info[0], cfg[0], near.as_row()
 
 
 def _previous(cfg: np.ndarray, converged: np.ndarray, start: np.ndarray, has_start: bool) -> np.ndarray:

@@ -17,7 +17,7 @@ from numba import prange
 Array = np.ndarray  # the entries' annotations, for type checkers (numba types its arguments itself)
 
 from ._jit import entry_kernel, inlined_kernel, kernel, leaf_kernel, parallel_kernel
-from .arrays import copy2
+from .arrays import copy1, copy2
 from .baselines import baseline_space, solve_baseline
 from .geometry import forward_frames
 from .chain import angles_from_chain, cfg_from_params, topology
@@ -319,8 +319,7 @@ def _nearer(pr, step):
         if near < step:
             return near
     copy2(pb.out.cfg, kept_cfg)
-    for i in range(kept_info.shape[0]):
-        pr.info[i] = kept_info[i]
+    copy1(pr.info, kept_info, kept_info.shape[0])
     return step
 
 

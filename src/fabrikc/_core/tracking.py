@@ -211,7 +211,7 @@ def _step(ts, lim, tt):
         for j in range(nx):
             ts.xt[j] += ts.d[j]
         added = n
-        for j in range(0, nx):
+        for j in range(nx):
             if (j >= 2 * var.nb or j % 2 == 0) and ts.held[j] == 0.0 and n < nx + 6 and _crossed(ts, lim, j, ts.xt):
                 ts.held[j] = 1.0
                 if j < 2 * var.nb:
@@ -256,7 +256,7 @@ def track(pb, ts, start):
         return False, 0  # no self-motion to choose along: the whole solver's warm finish is the same answer, sooner
     _begin(pb, ts, start)
     model = TipModel(var, pb.base, (0.0, 0.0, 1.0), ts.ch.L, ts.ch.S, ts.R)
-    pos = _rows(model, tt, ts.x, ts.r)
+    _rows(model, tt, ts.x, ts.r)
     merit = _norm(ts.r, tt.rows)
     measure = True
     for it in range(TRACK_STEPS):
