@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from fabrikc._core import clearance, geometry
+from fabrikc._core import chain, clearance, constraints, geometry, proofs, target
 
 
 @njit
@@ -25,6 +25,19 @@ def one_minus_cos_over(theta):
 @njit
 def link_factor(theta):
     return geometry.link_factor(theta)
+
+
+@njit
+def link_slope(theta):
+    return geometry.link_slope(theta)
+
+
+@njit
+def pair_unreachable(table, base, p, z, tol):
+    topo = chain.topology(table)
+    lim = constraints.limits_of(table, topo)
+    tgt = target.Target(p, z, True, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), False)
+    return proofs.pair_unreachable(table, topo, lim, base, tgt, tol)
 
 
 @njit

@@ -9,8 +9,7 @@ import math
 from ._jit import kernel, leaf_kernel
 from .geometry import forward_frames
 from .layout import TargetKind, Col, Info, Kind
-from .problem import scaled_norm
-from .vec3 import cross, dot
+from .vec3 import cross, dot, scaled_norm
 
 __all__ = ["verify"]
 

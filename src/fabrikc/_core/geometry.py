@@ -22,6 +22,7 @@ __all__ = [
     "sinc",
     "one_minus_cos_over",
     "link_factor",
+    "link_slope",
     "segment_transform",
     "forward_frames",
     "bend_frame",
@@ -60,6 +61,18 @@ def link_factor(theta):
     if abs(h) < SMALL:
         return 0.5 * (1.0 + h * h / 3.0)
     return 0.5 * math.tan(h) / h
+
+
+@leaf_kernel
+def link_slope(theta):
+    """d/dθ of :func:`link_factor`, (h/cos²h − tan h)/θ² with h = θ/2 (θ ≥ 0), increasing in θ;
+    its series θ/12 + θ³/60 + 17θ⁵/6720 below 0.01, where the formula would cancel."""
+    if theta < 0.01:
+        t2 = theta * theta
+        return theta * (1.0 / 12.0 + t2 * (1.0 / 60.0 + t2 * 17.0 / 6720.0))
+    h = 0.5 * theta
+    c = math.cos(h)
+    return (h / (c * c) - math.tan(h)) / (theta * theta)
 
 
 @leaf_kernel

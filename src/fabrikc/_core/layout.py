@@ -163,7 +163,7 @@ N_INFO = len(Info) + 6  # TIP, TIP_DIR and TIP_X hold three values each
 
 
 class Unreachable(IntEnum):
-    """Targets no configuration can meet, provably (``problem.unreachable``)."""
+    """Targets no configuration can meet, provably (``proofs``)."""
 
     NO = 0  # not proven unreachable
     BEYOND_REACH = 1  # farther from the base than the robot is long

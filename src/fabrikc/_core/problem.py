@@ -7,21 +7,21 @@ configuration of a chain at the end (eqs. 6, 7, 13).
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 
 from ._jit import inlined_kernel, leaf_kernel
 from .chain import Topology, angles_from_chain, cfg_from_params, chain_from_params, params_from_cfg, start_deltas, tip_error, topology
-from .geometry import bend_frame, bend_of_direction, one_minus_cos_over, sinc, to_local
+from .geometry import bend_frame, bend_of_direction, to_local
 from .constraints import Limits, clip_gap, limits_of
-from .layout import DIRECTION_TOL, Col, Kind, MethodCode, SolveOptions, Unreachable, write_snapshot
+from .proofs import unreachable
+from .layout import MethodCode, SolveOptions, write_snapshot
 from .reaching import backward_phase, forward_phase
 from .target import Target, aim_of
-from .vec3 import angle, dot, row, sub
+from .vec3 import dot, row, sub
 
-__all__ = ["Problem", "Outputs", "Records", "problem_of", "scaled_norm", "unreachable", "wrist_unreachable", "limited", "note_step", "begin", "reach_recorded", "straight_only", "write_configuration"]
+__all__ = ["Problem", "Outputs", "Records", "problem_of", "limited", "note_step", "begin", "reach_recorded", "straight_only", "write_configuration"]
 
 
 class Outputs(NamedTuple):
@@ -59,97 +59,6 @@ def problem_of(table, base, tgt, opts, out):
     topo = topology(table)
     lim = limits_of(table, topo)
     return Problem(table, topo, lim, base, tgt, opts, out, unreachable(table, base, tgt, opts.tol, lim))
-
-
-@leaf_kernel
-def scaled_norm(v):
-    """|v| of a 3-vector, finite for huge components too: the plain formula where its squares
-    stay finite (as everywhere else in the core), rescaled where they would overflow."""
-    plain = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    if plain < np.inf:
-        return plain
-    m = max(abs(v[0]), abs(v[1]), abs(v[2]))
-    if m == np.inf:
-        return m
-    return m * math.sqrt((v[0] / m) ** 2 + (v[1] / m) ** 2 + (v[2] / m) ** 2)
-
-
-@leaf_kernel
-def _feed_distance(q, base, lim):
-    """Distance from q to the points the first gap (the straight segments before the first
-    continuum segment, a feed among them) can put the chain's next point on: a piece of the
-    base axis. Returns (that distance, the longest such gap)."""
-    o = (base[0, 3], base[1, 3], base[2, 3])
-    z = (base[0, 2], base[1, 2], base[2, 2])
-    t = min(max(dot(sub(q, o), z), lim.gmin[0]), lim.gmax[0])
-    return scaled_norm(sub(q, (o[0] + t * z[0], o[1] + t * z[1], o[2] + t * z[2]))), lim.gmax[0]
-
-
-@leaf_kernel
-def unreachable(table, base, tgt, tol, lim):
-    """Why no configuration can meet the target, where that is provable (a layout.Unreachable code).
-
-    Beyond reach: the tip is never farther from the first gap's piece of the base axis than
-    the rest of the robot is long. Outside the bending limits: the tip's direction is never
-    turned from the base axis by more than the sum of the bending limits (each bend turns it
-    by at most θ_max). (``wrist_unreachable`` proves more, at a price paid only on a stall.)
-    """
-    reach = 0.0
-    bends = 0.0
-    for i in range(table.shape[0]):
-        reach += table[i, Col.LENGTH_MAX]
-        if table[i, Col.KIND] == Kind.CONTINUUM.value:
-            bends += table[i, Col.BEND_LIMIT]
-    dist, first = _feed_distance(tgt.p, base, lim)
-    if dist > reach - first + tol:
-        return Unreachable.BEYOND_REACH.value
-    if tgt.has_dir and angle(tgt.z, (base[0, 2], base[1, 2], base[2, 2])) > bends + DIRECTION_TOL:
-        return Unreachable.OUTSIDE_BENDING_LIMITS.value
-    return Unreachable.NO.value
-
-
-@leaf_kernel
-def wrist_unreachable(pb):
-    """Whether the target's direction provably cannot be met where its position is: the last
-    continuum segment, ending on the target with the target's direction (a straight tail after
-    it lying along ẑ*), cannot bring its base within reach of the segments before it, which
-    start on the first gap's piece of the base axis.
-
-    Its base lies at axial offset -(s + L sinc θ) and radial offset L (1 - cos θ)/θ from p*
-    (ẑ* the axis, the bending plane free): the distance from a point of the base axis is
-    minimised on a grid of θ ≤ θ_max, L and the first gap's length, the tail's length s in
-    closed form, and the grid's error bound (L Δθ/2 + ΔL/2 + Δgap/2: each distance changes
-    at most that fast) subtracted before the comparison with the others' reach.
-    """
-    m = pb.topo.m
-    tgt = pb.tgt
-    if m == 0 or not tgt.has_dir:
-        return False
-    lim = pb.lim
-    rest = 0.0  # the reach of what lies between the first gap and the last continuum segment
-    for g in range(1, m):
-        rest += lim.gmax[g]
-    for k in range(m - 1):
-        rest += lim.Lmax[k]
-    theta_max = pb.table[pb.topo.cidx[m - 1], Col.BEND_LIMIT]
-    lo, hi = lim.Lmin[m - 1], lim.Lmax[m - 1]
-    n_theta, n_len, n_feed = 32, (4 if hi > lo else 0), (16 if lim.gmax[0] > lim.gmin[0] else 0)
-    best = np.inf
-    for f in range(n_feed + 1):  # the first gap's end on the base axis
-        t = lim.gmin[0] + (lim.gmax[0] - lim.gmin[0]) * f / max(n_feed, 1)
-        o = (pb.base[0, 3] + t * pb.base[0, 2], pb.base[1, 3] + t * pb.base[1, 2], pb.base[2, 3] + t * pb.base[2, 2])
-        v = sub(o, tgt.p)
-        a = dot(v, tgt.z)
-        rho = math.sqrt(max(dot(v, v) - a * a, 0.0))
-        for j in range(n_theta + 1):
-            th = theta_max * j / n_theta
-            for i in range(n_len + 1):
-                L = lo + (hi - lo) * i / max(n_len, 1)
-                axial = a + L * sinc(th)
-                s_tail = min(max(-axial, lim.gmin[m]), lim.gmax[m])
-                best = min(best, math.hypot(axial + s_tail, rho - L * one_minus_cos_over(th)))
-    margin = hi * 0.5 * theta_max / n_theta + 0.5 * (hi - lo) / max(n_len, 1) + 0.5 * (lim.gmax[0] - lim.gmin[0]) / max(n_feed, 1)
-    return best - margin > rest + pb.opts.tol
 
 
 @inlined_kernel

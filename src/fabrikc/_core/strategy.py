@@ -34,7 +34,8 @@ from .constraints import reach_of
 from .chain import angles_from_chain
 from .finish import FinishSpace, finish, finish_space, goal_error
 from .layout import KernelInfo, MethodCode, SolveOptions, Unreachable
-from .problem import Outputs, Problem, Records, begin, reach_recorded, straight_only, wrist_unreachable, write_configuration
+from .problem import Outputs, Problem, Records, begin, reach_recorded, straight_only, write_configuration
+from .proofs import pair_unreachable, wrist_unreachable
 from .target import roll_error
 
 __all__ = ["Workspace", "fabrikc_space", "solve_fabrikc", "seed_start", "REACH_WINDOW", "REACH_RHO"]
@@ -185,9 +186,9 @@ def _run(pb, ws, pr, err):
             continue
         # Stalled and not finished: the reaching phases have run into a limit-made local
         # minimum (bends pinned on their limits, often a feed at its end), or no solution
-        # exists. Where that is provable (problem.wrist_unreachable), the search ends here.
+        # exists. Where that is provable (``proofs``), the search ends here.
         pr = Progress(pr.it, pr.polish, pr.restarts + 1, pr.best_err, pr.rec, pr.proof)
-        if pr.restarts == 1 and wrist_unreachable(pb):
+        if pr.restarts == 1 and _proved_unreachable(pb):
             pr = Progress(pr.it, pr.polish, pr.restarts, pr.best_err, pr.rec, Unreachable.OUTSIDE_BENDING_LIMITS.value)
             break
         e2, pr = _escape(pb, ws, pr)
@@ -209,9 +210,15 @@ def _run(pb, ws, pr, err):
     return pr
 
 
+@leaf_kernel
+def _proved_unreachable(pb):
+    """Whether the target's direction provably cannot be met where its position is (``proofs``)."""
+    return wrist_unreachable(pb) or pair_unreachable(pb.table, pb.topo, pb.lim, pb.base, pb.tgt, pb.opts.tol)
+
+
 @inlined_kernel
 def _closest(pb, ws, pr, err):
-    """A target no configuration meets (provably, ``problem.unreachable``): no finish, no
+    """A target no configuration meets (provably, ``proofs.unreachable``): no finish, no
     escape, no restart, only up to CLOSEST_ITER reaching iterations towards it, the best kept
     (none for a target so far that the phases' arithmetic would overflow)."""
     reach = reach_of(pb.lim)

@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ._jit import leaf_kernel
 
-__all__ = ["row", "put", "add", "sub", "mul", "axpy", "dot", "cross", "norm", "unit_or", "angle"]
+__all__ = ["row", "put", "add", "sub", "mul", "axpy", "dot", "cross", "norm", "scaled_norm", "unit_or", "angle"]
 
 
 @leaf_kernel
@@ -62,6 +64,19 @@ def cross(a, b):
 @leaf_kernel
 def norm(a):
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@leaf_kernel
+def scaled_norm(v):
+    """|v| of a 3-vector, finite for huge components too: the plain formula where its squares
+    stay finite (as everywhere else in the core), rescaled where they would overflow."""
+    plain = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if plain < np.inf:
+        return plain
+    m = max(abs(v[0]), abs(v[1]), abs(v[2]))
+    if m == np.inf:
+        return m
+    return m * math.sqrt((v[0] / m) ** 2 + (v[1] / m) ** 2 + (v[2] / m) ** 2)
 
 
 @leaf_kernel
