@@ -82,7 +82,7 @@ def _limits(bmax, lmin=(), lmax=(), gmin=(0.0,), gmax=(0.0,)):
     lmax = np.asarray(lmax or [1.0] * m, dtype=float)
     gmin = np.asarray(gmin if len(gmin) == m + 1 else [0.0] * (m + 1), dtype=float)
     gmax = np.asarray(gmax if len(gmax) == m + 1 else [0.0] * (m + 1), dtype=float)
-    return constraints.Limits(bmax, np.cos(bmax), np.sin(bmax), lmin, lmax, gmin, gmax)
+    return constraints.Limits(bmax, np.cos(bmax), np.sin(bmax), lmin, lmax, gmin, gmax, bmax.copy())
 
 
 def _unit(v):

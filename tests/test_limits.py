@@ -165,10 +165,19 @@ def test_regression_near_half_circle(theta_deg):
     assert fabrikc.solve(robot, p, z).converged
 
 
-def test_beyond_the_working_cap_is_not_claimed():
-    # θ = 179.9° lies beyond the solver's 179° working cap: closest shape, finite, not converged.
+def test_between_the_caps_the_finish_meets_it():
+    # θ = 179.9° lies beyond the reaching phases' 179° cap (LINK_CAP) but inside the
+    # least-squares steps' (FIT_CAP = π − 1e-3): the finish carries the shape there.
     robot = Robot((Segment.continuum(40.0, 180.0),))
     p, z = _fk(robot, np.array([[math.radians(179.9), 0.0, 40.0]]))
+    result = fabrikc.solve(robot, p, z, max_iter=200)
+    assert result.converged and result.configuration.theta[0] == pytest.approx(math.radians(179.9), abs=1e-9)
+
+
+def test_beyond_the_fit_cap_is_not_claimed():
+    # θ = 179.99° lies beyond both caps: closest shape, finite, not converged.
+    robot = Robot((Segment.continuum(40.0, 180.0),))
+    p, z = _fk(robot, np.array([[math.radians(179.99), 0.0, 40.0]]))
     result = fabrikc.solve(robot, p, z, max_iter=200)
     assert not result.converged
     assert math.isfinite(result.position_error) and result.position_error < 1.0
@@ -321,3 +330,13 @@ def test_every_restart_tries_least_squares_from_its_own_start(case2):
     result = fabrikc.solve(case2, p, z)
     assert 1 <= result.restarts <= 5 and result.iterations <= 400
     _assert_solved(case2, result, p, z)
+
+
+def test_a_pose_that_needs_a_bend_past_the_reaching_cap():
+    # three sections bent up to 179.9° (CR-Solver's robots): a full pose whose only shapes
+    # bend the first section 179.34°, past the reaching phases' 179°, is met by the finish
+    robot = Robot((Segment.continuum(1.0, 179.9),) * 3)
+    cfg = np.array([[math.radians(179.342), 0.4, 1.0], [math.radians(55.7), -1.2, 1.0], [math.radians(102.1), 2.0, 1.0]])
+    tip = fabrikc.forward(robot, cfg).tip
+    result = fabrikc.solve(robot, tip[:3, 3], orientation=tip[:3, :3], tol=1e-5)
+    assert result.converged and result.configuration.theta.max() > math.radians(179.0)

@@ -161,6 +161,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     target: tuple[tuple[float, ...], int] | None = None  # the kernels' target floats and kind, made for the first clearing
     clearings = CLEAR_TRIES if len(scene.spheres()[0]) == len(scene.obstacles) else 0
     met = 0  # the seeds' solutions that met the target
+    clearest_met = best_clear.distance if result.converged else -math.inf  # the most clearance among them
     best_converged = result.converged
     aim = direction
     if aim is None and options.get("orientation") is not None:
@@ -175,7 +176,9 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
             continue
         clear = clearance(robot, trial.configuration, scene)
         met += 1
-        if clear.distance < margin and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
+        least = clear.distance > clearest_met  # collides less than every solution met before it
+        clearest_met = max(clearest_met, clear.distance)
+        if clear.distance < margin and least and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
             clearings -= 1
             if target is None:
                 target = target_values(position, direction, options.get("orientation"), options["method"])

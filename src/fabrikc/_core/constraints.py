@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._jit import inlined_kernel, leaf_kernel
+from .geometry import FIT_CAP
 from .layout import Col, Kind
 from .vec3 import add, angle, cross, dot, mul, norm, sub
 
@@ -47,13 +48,15 @@ class Limits(NamedTuple):
     Lmax: np.ndarray
     gmin: np.ndarray  # (m+1,) gap length range: the sums of its straight segments' ranges
     gmax: np.ndarray
+    bfull: np.ndarray  # (m,) the robot's own bend limit up to geometry.FIT_CAP (rad): the
+    # least-squares steps' (``project``, ``drop_outward``), which use no virtual link
 
 
 @inlined_kernel
 def limits_of(table, topo):
     """The Limits of a robot table (one buffer for all of its arrays)."""
     m = topo.m
-    buf = np.zeros(5 * m + 2 * (m + 1))
+    buf = np.zeros(6 * m + 2 * (m + 1))
     bmax = buf[0:m]
     cosb = buf[m : 2 * m]
     sinb = buf[2 * m : 3 * m]
@@ -61,9 +64,11 @@ def limits_of(table, topo):
     Lmax = buf[4 * m : 5 * m]
     gmin = buf[5 * m : 6 * m + 1]
     gmax = buf[6 * m + 1 : 7 * m + 2]
+    bfull = buf[7 * m + 2 : 8 * m + 2]
     for k in range(m):
         i = topo.cidx[k]
         bmax[k] = table[i, Col.BEND_WORK]
+        bfull[k] = min(table[i, Col.BEND_LIMIT], FIT_CAP)
         cosb[k] = math.cos(bmax[k])
         sinb[k] = math.sin(bmax[k])
         Lmin[k] = table[i, Col.LENGTH_MIN]
@@ -75,7 +80,7 @@ def limits_of(table, topo):
         else:
             gmin[k] += table[i, Col.LENGTH_MIN]
             gmax[k] += table[i, Col.LENGTH_MAX]
-    return Limits(bmax, cosb, sinb, Lmin, Lmax, gmin, gmax)
+    return Limits(bmax, cosb, sinb, Lmin, Lmax, gmin, gmax, bfull)
 
 
 @leaf_kernel
@@ -176,8 +181,9 @@ def admissible_normal(lim, k, u, a, j, b):
 
 @leaf_kernel
 def project(lim, var, x):
-    """Variables x inside the limits: a disc |b| ≤ θ_max per bending vector, [lo, hi] for lengths."""
-    bmax = lim.bmax
+    """Variables x inside the limits: a disc |b| ≤ θ_max per bending vector (the robot's own
+    limit, ``Limits.bfull``), [lo, hi] for lengths."""
+    bmax = lim.bfull
     for k in range(var.nb):
         bx = x[2 * k]
         by = x[2 * k + 1]
@@ -200,7 +206,7 @@ def drop_outward(lim, var, x, step, jac, rows):
         bx = x[2 * k]
         by = x[2 * k + 1]
         t = math.sqrt(bx * bx + by * by)
-        if t >= lim.bmax[k] * (1.0 - 1e-9) and t > 0.0:
+        if t >= lim.bfull[k] * (1.0 - 1e-9) and t > 0.0:
             n0 = bx / t
             n1 = by / t
             if step[2 * k] * n0 + step[2 * k + 1] * n1 > 0.0:
@@ -226,7 +232,7 @@ def drop_outward_of(lim, var, x, v):
         bx = x[2 * k]
         by = x[2 * k + 1]
         t = math.sqrt(bx * bx + by * by)
-        if t >= lim.bmax[k] * (1.0 - 1e-9) and t > 0.0:
+        if t >= lim.bfull[k] * (1.0 - 1e-9) and t > 0.0:
             radial = (v[2 * k] * bx + v[2 * k + 1] * by) / t
             if radial > 0.0:
                 v[2 * k] -= radial * bx / t

@@ -120,7 +120,7 @@ def finish(fs, ch, pb, max_steps, R, rec):
     model_values(VarModel(model, tgt.p, tgt.z, tgt.has_dir, False, tgt.has_roll, tgt.x, tgt.y), fw.x, fw.f0)
     err = _residual(fw.f0, tgt, var.scale, fw.r)
     steps = 0
-    if tgt.has_dir and fw.f0[last_row(tgt)] > pb.lim.bmax[m - 1] + 1e-12:
+    if tgt.has_dir and fw.f0[last_row(tgt)] > pb.lim.bfull[m - 1] + 1e-12:
         # ẑ* bends the last segment past its limit from here: no feasible start.
         return np.inf, 0, rec
     if var.nx > 0:
@@ -173,7 +173,7 @@ def _gauss_newton(fs, model, pb, err, max_steps, rec, ch):
     fw = fs.fw
     lim = pb.lim
     tgt = pb.tgt
-    last_max = lim.bmax[lim.bmax.shape[0] - 1]
+    last_max = lim.bfull[lim.bfull.shape[0] - 1]
     lr = last_row(tgt)
     mu = ROLL_MU if tgt.has_roll else 1e-4
     fresh = False  # jac is usable at x (measured there, or Broyden-updated to it)
@@ -236,7 +236,7 @@ def _trial(fw, var, lim, tgt, mu):
     if tgt.has_dir:
         # The last bend is fixed by ẑ*: if the step would bend it past its limit (to first
         # order), add θ_last = limit - margin as a row, weighted to the size of a length.
-        last_max = lim.bmax[lim.bmax.shape[0] - 1]
+        last_max = lim.bfull[lim.bfull.shape[0] - 1]
         dt = 0.0
         for j in range(var.nx):
             dt += fw.use[lr, j] * (fw.xt[j] - fw.x[j])
@@ -260,7 +260,7 @@ def _keep_last_bend(fw, model, lim, tgt, trial):
     a variable on its own limit outwards; halve the step if that fails. Returns (tip, θ_last),
     model.R the tip frame of the trial."""
     q, qt = trial
-    last_max = lim.bmax[lim.bmax.shape[0] - 1]
+    last_max = lim.bfull[lim.bfull.shape[0] - 1]
     var = model.var
     lr = last_row(tgt)
     has_dir = tgt.has_dir

@@ -18,6 +18,7 @@ from .vec3 import cross, dot, norm
 
 __all__ = [
     "LINK_CAP",
+    "FIT_CAP",
     "SMALL",
     "sinc",
     "one_minus_cos_over",
@@ -37,6 +38,10 @@ SMALL = 1e-4
 #: The solver never evaluates the virtual link (eq. 3) beyond this bend: l = L/θ·tan(θ/2)
 #: grows without bound at π. Robot tables cap their working limit here (``Col.BEND_WORK``).
 LINK_CAP = math.radians(179.0)
+#: The least-squares steps (the finish, the baselines) work on θ itself, not on virtual links,
+#: and keep the robot's own limit up to this bend: a chain rebuilt from their answer then has
+#: links of at most L·tan(FIT_CAP/2)/FIT_CAP ≈ 640 L (finite, to rounding of 1e-13 L).
+FIT_CAP = math.pi - 1e-3
 
 
 @leaf_kernel

@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._jit import inlined_kernel, leaf_kernel
-from .geometry import LINK_CAP, bend_frame, to_local
+from .geometry import FIT_CAP, LINK_CAP, bend_frame, to_local
 from .constraints import reach_of
 from .target import roll_error
 from .vec3 import axpy
@@ -40,7 +40,6 @@ __all__ = [
     "fd_jacobian",
 ]
 
-_LINK_AT_CAP = 0.5 * math.tan(0.5 * LINK_CAP) / (0.5 * LINK_CAP)
 
 #: Forward-difference step of every Jacobian column (variable units).
 FD_STEP = 1e-7
@@ -174,8 +173,9 @@ def tip_of(model, x):
             else:
                 cd = 1.0
                 sd = 0.0
-        if t > LINK_CAP:
-            g = _LINK_AT_CAP
+        if t > LINK_CAP:  # tan(θ/2)/θ, not sin/(1 + cos): 1 + cos θ cancels near π
+            tc = min(t, FIT_CAP)
+            g = math.tan(0.5 * tc) / tc
         elif t < 2e-4:
             g = 0.5 + t * t / 24.0
         else:
