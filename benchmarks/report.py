@@ -308,7 +308,7 @@ def _obstacle_poses(res: dict[str, Any]) -> list[str]:
     L = ["### Among obstacles, full poses (CR-Solver's `.pose.csv`: the same targets with the tip's whole rotation)\n",
          f"As above with `solve(robot, p, orientation=q, obstacles=scene, tol=1e-5)`, the first {rows[0]['targets']} targets of every "
          "file; success also needs the angle of R_tipᵀ R* within 1e-6 rad (the benchmark's own forward kinematics). "
-         f"All files: **{met}/{total} = {100 * met / total:.1f} %**. Goal (issue 14): ≥ 99.5 % on every row.\n",
+         f"All files: **{met}/{total} = {100 * met / total:.2f} %**. Goal (issue 14): ≥ 99.5 % on every row.\n",
          "| robot | scene | targets | success | in collision | median µs | p99 µs | mean restarts | blind solve clear | seed bank ms |",
          "|---|---|---|---|---|---|---|---|---|---|"]
     for e in rows:

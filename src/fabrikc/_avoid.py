@@ -13,7 +13,8 @@ a solution near itself, clear as it is. Among spheres, a seed's solution that me
 but collides is cleared (``_core.clearing``: moved along the self-motion until every segment
 keeps the margin, the target kept; then polished by ``solve`` from there), up to CLEAR_TRIES
 times per query, once CLEAR_AFTER seeds' solutions have met the target or CLEAR_SHARE of the
-budget is spent (a seed that converges clear costs a few iterations, a clearing tens of µs a
+budget is spent, and only a solution that collides less than every one met before it (the
+tries go to the nearest misses) (a seed that converges clear costs a few iterations, a clearing tens of µs a
 step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
 whose every converged solution collides ends as "in collision" with the one of most clearance.
 """
