@@ -214,6 +214,19 @@ def _path(res: dict[str, Any]) -> list[str]:
     return L + [""]
 
 
+def _path_spread(res: dict[str, Any]) -> list[str]:
+    rows = res["path_spread"]
+    first = next(iter(rows.values()))
+    L = [f"Not one path but {first['paths']} per robot (the same generator and spacing, seeds 1–{first['paths']}, "
+         f"{first['waypoints']} waypoints each), untimed: the paths within the step goal, the paths that flag a jump, "
+         "success over all their waypoints, and each path's largest step over its own.\n",
+         "| robot | paths within 2× | paths with a jump | success | ratios (sorted) |", "|---|---|---|---|---|"]
+    for key, e in rows.items():
+        ratios = ", ".join(f"{r:.2f}" for r in sorted(e["ratios"]))
+        L.append(f"| {key} | {e['within_goal']} of {e['paths']} | {e['with_jumps']} | {e['success']:.4f} | {ratios} |")
+    return L + [""]
+
+
 def _dask(res: dict[str, Any]) -> list[str]:
     d = res["dask"]
     if d is None:
@@ -328,6 +341,7 @@ SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("sampling", _sampling),
     ("actuation", _actuation),
     ("path", _path),
+    ("path_spread", _path_spread),
     ("dask", _dask),
     ("workspace", _workspace),
     ("obstacles", _obstacles),

@@ -56,6 +56,7 @@ def suites(quick: bool) -> dict[str, Callable[[Callable[[str], None]], Any]]:
         "sampling": lambda say: first.bench_sampling(n_rows, say),
         "actuation": lambda say: drive.bench_actuation(n_rows, say),
         "path": lambda say: drive.bench_path(3 if quick else 21, say),
+        "path_spread": lambda say: drive.bench_path_spread(3 if quick else 21, 4 if quick else 12, say),
         "dask": lambda say: scale.bench_dask(200_000 if quick else 10_000_000, say),
         "workspace": lambda say: scale.bench_workspace(16 if quick else 40, 32, say),
         "obstacles": lambda say: clear.bench_obstacles(10 if quick else 200, say),

@@ -144,9 +144,7 @@ def bench_path(n_waypoints, report) -> dict[str, PathRow]:
     the whole path (total time / waypoints, median of 5 runs), and each waypoint's own time
     in that loop (:func:`waypoint_times`: its median and p99 over the path)."""
     out = {}
-    robots = {"case1": fabrikc.load_robot(EXAMPLES / "case1.toml"), "case2": fabrikc.load_robot(EXAMPLES / "case2.toml"),
-              "five-segment": five_segment_arm(), "nine-tendon": nine_tendon_arm()}
-    for name, robot in robots.items():
+    for name, robot in _robots().items():
         cfgs = smooth_path(robot, n_waypoints, 100, np.random.default_rng(19))
         tips = [fabrikc.forward(robot, c) for c in cfgs]
         P = np.array([t.tip_position for t in tips])
@@ -165,3 +163,43 @@ def bench_path(n_waypoints, report) -> dict[str, PathRow]:
         report(f"path {name}: success {row.success:.4f}, jumps {row.jumps}, step ratio {row.step_ratio:.2f}, "
                f"{row.us_per_waypoint:.1f} us/waypoint (loop), median {row.us_median:.1f}, p99 {row.us_p99:.1f}")
     return out
+
+
+@dataclass(frozen=True)
+class PathSpread:
+    paths: int
+    waypoints: int  # per path
+    success: float  # over every waypoint of every path
+    within_goal: int  # paths whose largest step is at most 2x their own
+    with_jumps: int  # paths with a waypoint flagged as a jump (every one false: the paths are smooth)
+    ratios: list[float]  # largest step over the path's own, per path
+
+
+def _robots() -> dict[str, fabrikc.Robot]:
+    return {"case1": fabrikc.load_robot(EXAMPLES / "case1.toml"), "case2": fabrikc.load_robot(EXAMPLES / "case2.toml"),
+            "five-segment": five_segment_arm(), "nine-tendon": nine_tendon_arm()}
+
+
+def bench_path_spread(n_waypoints, seeds, report) -> dict[str, PathSpread]:
+    """Not one path but ``seeds`` of them per robot (seeds 1.., the bench's generator and
+    spacing), untimed: how many keep the step goal, how many flag a jump, and success over
+    all their waypoints (independent check)."""
+    out = {}
+    for name, robot in _robots().items():
+        ratios, jumps, ok, count = [], 0, 0, 0
+        for seed in range(1, seeds + 1):
+            cfgs = smooth_path(robot, n_waypoints, 100, np.random.default_rng(seed))
+            tips = [fabrikc.forward(robot, c) for c in cfgs]
+            P = np.array([t.tip_position for t in tips])
+            Z = np.array([t.tip_direction for t in tips])
+            res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
+            own = float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())
+            ratios.append(float(res.step.max()) / own)
+            jumps += bool(res.jump.any())
+            ok += int(verified(robot, res.configurations, P, Z).sum())
+            count += len(P)
+        row = PathSpread(seeds, len(P), ok / count, sum(r <= 2.0 for r in ratios), jumps, ratios)
+        out[name] = row
+        report(f"path spread {name}: {row.within_goal}/{seeds} paths within 2x, {row.with_jumps} with a jump, success {row.success:.4f}")
+    return out
+
