@@ -367,3 +367,21 @@ def test_the_seed_bank_grows_in_clutter_until_enough_seeds_clear_it():
     assert clear_in_first < 256  # fewer of the first block clear this scene than were asked for: the bank grew
     for cfg in seeds[::16]:
         assert sampled_clearance(robot, fabrikc.Configuration(robot, *cfg.T), scene.obstacles) >= -1e-12
+
+
+@pytest.mark.parametrize("spheres_only", [True, False])
+def test_seeds_come_nearest_the_target_first(spheres_only):
+    # the score, |p_tip − p*|²/reach² + 1 − ẑ_tip·ẑ*, from forward kinematics of each seed
+    from fabrikc._avoid import _nearest_clear_seeds
+
+    robot, scene, targets = _crsolver("cr4", "cube", 1)
+    if not spheres_only:
+        scene = fabrikc.Scene(scene.obstacles + (fabrikc.HalfSpace((0.0, 0.0, -50.0), (0.0, 0.0, 1.0)),), units=scene.units)
+    p, z = targets[0, :3], targets[0, 3:] / np.linalg.norm(targets[0, 3:])
+    seeds = list(_nearest_clear_seeds(robot, scene, p, targets[0, 3:], 0.0, 40))
+    assert len(seeds) == 40
+    tips = [fabrikc.forward(robot, c).tip for c in seeds]
+    score = [np.sum((t[:3, 3] - p) ** 2) / robot.reach**2 + 1.0 - t[:3, 2] @ z for t in tips]
+    assert np.all(np.diff(score) >= -1e-12)
+    for cfg in seeds[::8]:
+        assert fabrikc.clearance(robot, fabrikc.Configuration(robot, *cfg.T), scene).distance >= 0.0

@@ -285,7 +285,7 @@ def _bank_clearances(robot: Robot, scene: Scene, count: int) -> np.ndarray:
 
 def _clear_bank(robot: Robot, scene: Scene, margin: float, want: int) -> tuple[np.ndarray, np.ndarray]:
     """The bank's configurations that clear an all-sphere scene by ``margin`` and their tip poses
-    as contiguous columns (6, k). The bank grows, doubling up to MAX_BLOCKS blocks, until it has
+    in :func:`_ranking`'s form. The bank grows, doubling up to MAX_BLOCKS blocks, until it has
     ``want`` of them (a cluttered scene leaves few of the first block clear). Kept on the robot
     for the last scene, margin and want it met."""
     kept = robot._derived.get("clear_bank")
@@ -299,9 +299,17 @@ def _clear_bank(robot: Robot, scene: Scene, margin: float, want: int) -> tuple[n
     cfgs, tips = _seed_bank(robot, count)
     chosen = cfgs[clear]
     chosen.setflags(write=False)  # its rows are handed out as seeds (``Attempt.start``): the kept bank stays as it is
-    columns = np.ascontiguousarray(tips[clear].T)
-    robot._derived["clear_bank"] = (scene, margin, want, chosen, columns)
-    return chosen, columns
+    ranking = _ranking(tips[clear], robot.reach)
+    robot._derived["clear_bank"] = (scene, margin, want, chosen, ranking)
+    return chosen, ranking
+
+
+def _ranking(tips: np.ndarray, reach: float) -> np.ndarray:
+    """Tip poses (k, 6) [p, ẑ] as the rows (k, 7) [|p|²/reach², −2p/reach², −ẑ]: the score
+    |p − p*|²/reach² + 1 − ẑ·ẑ* of every pose, less |p*|²/reach² + 1 (the same for all of
+    them), is then one product with [1, p*, ẑ*] (a quarter turn off weighs as a reach away)."""
+    p = tips[:, :3] / reach
+    return np.ascontiguousarray(np.hstack([(p * p).sum(axis=1, keepdims=True), -2.0 * p / reach, -tips[:, 3:]]))
 
 
 def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: Any, margin: float, count: int) -> Iterator[np.ndarray]:
@@ -309,18 +317,19 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: A
     and direction, the roll left to the finish), whose bodies clear the scene."""
     spheres_only = len(scene.spheres()[0]) == len(scene.obstacles)
     if spheres_only:
-        cfgs, cols = _clear_bank(robot, scene, margin, count)
+        cfgs, ranking = _clear_bank(robot, scene, margin, count)
     else:
         cfgs, tips = _seed_bank(robot)
-        cols = tips.T
-    p = np.asarray(position, dtype=float)
-    # Column by column: a reduction over rows of three costs ten times more on the whole bank.
-    d0, d1, d2 = cols[0] - p[0], cols[1] - p[1], cols[2] - p[2]
-    score = (d0 * d0 + d1 * d1 + d2 * d2) / robot.reach**2
+        kept: np.ndarray | None = robot._derived.get("bank_ranking")
+        ranking = _ranking(tips, robot.reach) if kept is None else kept
+        robot._derived["bank_ranking"] = ranking
+    query = np.zeros(7)
+    query[0] = 1.0
+    query[1:4] = np.asarray(position, dtype=float)
     if direction is not None:
         z = np.asarray(direction, dtype=float)
-        z = z / np.linalg.norm(z)
-        score += 1.0 - (cols[3] * z[0] + cols[4] * z[1] + cols[5] * z[2])  # a quarter turn off weighs as a reach away
+        query[4:] = z / math.sqrt(float(z @ z))
+    score = ranking @ query  # one product: a sum over the bank's columns costs four times more
     if spheres_only:
         yield from (cfgs[k] for k in _smallest(score, count))
         return
