@@ -65,7 +65,7 @@ def pair_robots(draw) -> Robot:
     elif first == "rigid":
         segs.append(Segment.rigid(draw(st.floats(5.0, 30.0))))
     for _ in range(2):
-        segs.append(Segment.continuum(draw(st.floats(10.0, 80.0)), draw(st.floats(20.0, 170.0))))
+        segs.append(Segment.continuum(draw(st.floats(10.0, 80.0)), draw(st.floats(20.0, 179.0))))
         if draw(st.booleans()):
             segs.append(Segment.rigid(draw(st.floats(5.0, 40.0))))
     position = tuple(draw(st.floats(-100.0, 100.0)) for _ in range(3))
@@ -93,10 +93,10 @@ def test_a_target_some_configuration_meets_is_never_refused(robot, seed):
         tip = fabrikc.forward(robot, cfg).tip
         p, z = tip[:3, 3], tip[:3, 2]
         assert not _refused(robot, p, z), cfg
-        # within the tolerances of it: a solve may still converge there
-        step = rng.normal(size=3)
-        turned = z + 5e-7 * np.cross(z, rng.normal(size=3) / 2)
-        assert not _refused(robot, p + 0.5 * tol * step / np.linalg.norm(step), turned / np.linalg.norm(turned)), cfg
+        # just within the tolerances of it (0.9 tol, 0.9e-6 rad): a solve may still converge there
+        step, axis = rng.normal(size=3), np.cross(z, rng.normal(size=3))
+        turned = math.cos(0.9e-6) * z + math.sin(0.9e-6) * axis / np.linalg.norm(axis)
+        assert not _refused(robot, p + 0.9 * tol * step / np.linalg.norm(step), turned), cfg
 
 
 # Pointing straight back (-z0) with both bends limited to 90°, the robot is bent 90° twice in

@@ -160,10 +160,11 @@ def _pair_of(table, topo, lim, base, tgt, tol):
     L1, L2, g1 = lim.Lmax[0], lim.Lmax[1], lim.gmax[1]
     K = L1 * link_factor(b1) + L2 * link_factor(b2) + g1
     reach = L1 + L2 + g1 + lim.gmax[0] + lim.gmax[2]
-    # a configuration within tol of p* and DIRECTION_TOL of ẑ* meets a target that far from
-    # this one; the residual changes by at most the slopes times the angle, 2·reach·angle
-    # for the positions turned about p*
-    margin = tol + DIRECTION_TOL * (2.0 * reach + _pair_slopes_of(L1, L2, g1, b1, b2, K)) + 1e-12 * reach
+    # A configuration that meets (p', ẑ') within tol of p* and ε = DIRECTION_TOL of ẑ* has R = 0
+    # there. The construction for (p*, ẑ*) is that one turned by ε about p' and moved by p* − p'
+    # up to the first segment's end (at most a reach from the tip): that end moves by at most
+    # tol + ε·reach, θ₁ by ε, the first segment's base by (2 l₁' + l₁)·ε more, and K·θ₁ by K·ε.
+    margin = tol + DIRECTION_TOL * (reach + L1 * (2.0 * link_slope(b1) + link_factor(b1)) + K) + 1e-12 * reach
     t = sub(tgt.p, mul(lim.gmax[2], z))
     o = (base[0, 3], base[1, 3], base[2, 3])
     z0 = (base[0, 2], base[1, 2], base[2, 2])
