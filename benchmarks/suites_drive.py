@@ -55,6 +55,12 @@ def smooth_path(robot, n_waypoints, steps, rng):
     return np.array(out)
 
 
+def _tip_poses(robot, cfgs) -> tuple[np.ndarray, np.ndarray]:
+    """The tip positions and directions (N, 3) each of configurations (N, n, 3)."""
+    tips = [fabrikc.forward(robot, c) for c in cfgs]
+    return np.array([t.tip_position for t in tips]), np.array([t.tip_direction for t in tips])
+
+
 @dataclass(frozen=True)
 class PathRow:
     waypoints: int
@@ -146,9 +152,7 @@ def bench_path(n_waypoints, report) -> dict[str, PathRow]:
     out = {}
     for name, robot in _robots().items():
         cfgs = smooth_path(robot, n_waypoints, 100, np.random.default_rng(19))
-        tips = [fabrikc.forward(robot, c) for c in cfgs]
-        P = np.array([t.tip_position for t in tips])
-        Z = np.array([t.tip_direction for t in tips])
+        P, Z = _tip_poses(robot, cfgs)
         run = interleave({name: lambda r=robot, p=P, z=Z, c=cfgs: fabrikc.solve_path(r, p, z, initial=c[0])}, rounds=5,
                          warm=lambda _m, r=robot, p=P, z=Z: fabrikc.solve_path(r, p[:4], z[:4]))[name]
         res = run.result
@@ -189,9 +193,7 @@ def bench_path_spread(n_waypoints, seeds, report) -> dict[str, PathSpread]:
         ratios, jumps, ok, count = [], 0, 0, 0
         for seed in range(1, seeds + 1):
             cfgs = smooth_path(robot, n_waypoints, 100, np.random.default_rng(seed))
-            tips = [fabrikc.forward(robot, c) for c in cfgs]
-            P = np.array([t.tip_position for t in tips])
-            Z = np.array([t.tip_direction for t in tips])
+            P, Z = _tip_poses(robot, cfgs)
             res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
             own = float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())
             ratios.append(float(res.step.max()) / own)

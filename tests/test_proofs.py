@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 import fabrikc
 from fabrikc import Robot, Segment
 from fabrikc._compiled import arrays_of
+from fabrikc._orientation import rotation_rows
 from tests import kernels
 
 
@@ -45,12 +46,7 @@ def test_link_slope_is_the_derivative_of_link_factor():
 def _rotation(draw) -> tuple[tuple[float, ...], ...]:
     q = np.array([draw(st.floats(-1.0, 1.0)) for _ in range(4)])
     q = q / np.linalg.norm(q) if np.linalg.norm(q) > 0.1 else np.array([1.0, 0.0, 0.0, 0.0])
-    w, x, y, z = q
-    return (
-        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-    )
+    return tuple(map(tuple, rotation_rows(q[None], 1)[0]))
 
 
 @st.composite

@@ -13,9 +13,9 @@ a solution near itself, clear as it is. Among spheres, a seed's solution that me
 but collides is cleared (``_core.clearing``: moved along the self-motion until every segment
 keeps the margin, the target kept; then polished by ``solve`` from there), up to CLEAR_TRIES
 times per query, once CLEAR_AFTER seeds' solutions have met the target or CLEAR_SHARE of the
-budget is spent, and only a solution that collides less than every one met before it (the
-tries go to the nearest misses) (a seed that converges clear costs a few iterations, a clearing tens of µs a
-step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
+budget is spent, and only for a solution that collides less than every one met before it, so
+that the tries go to the nearest misses (a seed that converges clear costs a few iterations, a
+clearing tens of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
 whose every converged solution collides ends as "in collision" with the one of most clearance.
 """
 
@@ -321,8 +321,9 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: A
     else:
         cfgs, tips = _seed_bank(robot)
         kept: np.ndarray | None = robot._derived.get("bank_ranking")
-        ranking = _ranking(tips, robot.reach) if kept is None else kept
-        robot._derived["bank_ranking"] = ranking
+        if kept is None:
+            kept = robot._derived["bank_ranking"] = _ranking(tips, robot.reach)
+        ranking = kept
     query = np.zeros(7)
     query[0] = 1.0
     query[1:4] = np.asarray(position, dtype=float)

@@ -24,7 +24,7 @@ from ._jit import kernel, leaf_kernel
 from .constraints import clip
 from .geometry import LINK_CAP, link_factor, link_slope, one_minus_cos_over, sinc
 from .layout import DIRECTION_TOL, Col, Kind, Unreachable
-from .vec3 import add, angle, cross, dot, mul, norm, scaled_norm, sub, unit_or
+from .vec3 import across, add, angle, dot, mul, norm, scaled_norm, sub
 
 __all__ = ["unreachable", "wrist_unreachable", "pair_unreachable", "PAIR_EVALS"]
 
@@ -119,7 +119,8 @@ class Pair(NamedTuple):
     """The target seen from the second segment (``pair_unreachable``): its end t (the target
     less the tail along ẑ*), ẑ* and two unit vectors e1, e2 across it; the first segment's
     base axis o + s ẑ₀ (s from smin to smax: the first gap); the lengths L1, L2 and the middle
-    gap g1; the bend limits; K, the scale of the bend-limit term; the margin a cell's lower
+    gap g1; the bend limits; K, the scale of the bend-limit term; link1 = L1 (2 l₁' + l₁) at the
+    first limit, how fast the first segment's base moves with z₁; the margin a cell's lower
     bound must exceed (the tolerances and rounding)."""
 
     t: tuple[float, float, float]
@@ -136,6 +137,7 @@ class Pair(NamedTuple):
     b1: float
     b2: float
     K: float
+    link1: float
     margin: float
 
 
@@ -154,35 +156,32 @@ def _pair_applies(table, topo, lim, tgt):
 @leaf_kernel
 def _pair_of(table, topo, lim, base, tgt, tol):
     z = tgt.z
-    e1 = unit_or(cross(z, (1.0, 0.0, 0.0) if abs(z[0]) < 0.9 else (0.0, 1.0, 0.0)), (0.0, 0.0, 0.0))
+    e1, e2 = across(z)
     b1 = table[topo.cidx[0], Col.BEND_LIMIT] + BEND_SLACK
     b2 = table[topo.cidx[1], Col.BEND_LIMIT] + BEND_SLACK
     L1, L2, g1 = lim.Lmax[0], lim.Lmax[1], lim.gmax[1]
     K = L1 * link_factor(b1) + L2 * link_factor(b2) + g1
+    link1 = L1 * (2.0 * link_slope(b1) + link_factor(b1))
     reach = L1 + L2 + g1 + lim.gmax[0] + lim.gmax[2]
     # A configuration that meets (p', ẑ') within tol of p* and ε = DIRECTION_TOL of ẑ* has R = 0
     # there. The construction for (p*, ẑ*) is that one turned by ε about p' and moved by p* − p'
     # up to the first segment's end (at most a reach from the tip): that end moves by at most
     # tol + ε·reach, θ₁ by ε, the first segment's base by (2 l₁' + l₁)·ε more, and K·θ₁ by K·ε.
-    margin = tol + DIRECTION_TOL * (reach + L1 * (2.0 * link_slope(b1) + link_factor(b1)) + K) + 1e-12 * reach
+    margin = tol + DIRECTION_TOL * (reach + link1 + K) + 1e-12 * reach
     t = sub(tgt.p, mul(lim.gmax[2], z))
     o = (base[0, 3], base[1, 3], base[2, 3])
     z0 = (base[0, 2], base[1, 2], base[2, 2])
-    return Pair(t, z, e1, cross(z, e1), o, z0, lim.gmin[0], lim.gmax[0], L1, L2, g1, b1, b2, K, margin)
+    return Pair(t, z, e1, e2, o, z0, lim.gmin[0], lim.gmax[0], L1, L2, g1, b1, b2, K, link1, margin)
 
 
 @leaf_kernel
-def _pair_slopes_of(L1, L2, g1, b1, hi, K):
-    """Upper bounds of |∂R/∂θ₂| and (per unit sin θ₂) |∂R/∂φ₂| over θ₂ ≤ hi: the second
-    link's change (2 l₂' + l₂ along θ₂, l₂ across), the middle gap's, the first link's
-    (2 l₁' + l₁ at the first limit: its bend moves no faster than z₁), and K's."""
-    first = L1 * (2.0 * link_slope(b1) + link_factor(b1)) + g1
-    return max(L2 * (2.0 * link_slope(hi) + link_factor(hi)) + first, K)
-
-
-@leaf_kernel
-def _pair_across(g, hi):
-    return math.sin(min(hi, 0.5 * math.pi)) * max(g.L2 * link_factor(hi) + g.L1 * (2.0 * link_slope(g.b1) + link_factor(g.b1)) + g.g1, g.K)
+def _pair_slopes(g, hi):
+    """Upper bounds of |∂R/∂θ₂| and |∂R/∂φ₂| over θ₂ ≤ hi: the second link's change
+    (2 l₂' + l₂ along θ₂, l₂ sin θ₂ across), the middle gap's, the first segment's base's
+    (``Pair.link1``: its bend moves no faster than z₁), and K's; across, all times sin θ₂."""
+    along = max(g.L2 * (2.0 * link_slope(hi) + link_factor(hi)) + (g.link1 + g.g1), g.K)
+    across_ = math.sin(min(hi, 0.5 * math.pi)) * max(g.L2 * link_factor(hi) + g.link1 + g.g1, g.K)
+    return along, across_
 
 
 @leaf_kernel
@@ -234,8 +233,9 @@ def pair_unreachable(table, topo, lim, base, tgt, tol):
         n -= 1
         lo, hi, a, b = cells[n, 0], cells[n, 1], cells[n, 2], cells[n, 3]
         r = _pair_residual(g, 0.5 * (lo + hi), 0.5 * (a + b))
-        wt = _pair_slopes_of(g.L1, g.L2, g.g1, g.b1, hi, g.K) * 0.5 * (hi - lo)
-        wp = _pair_across(g, hi) * 0.5 * (b - a)
+        along, across_ = _pair_slopes(g, hi)
+        wt = along * 0.5 * (hi - lo)
+        wp = across_ * 0.5 * (b - a)
         if r - wt - wp > g.margin:
             continue
         if r <= 10.0 * g.margin or n + 2 > PAIR_CELLS:

@@ -45,7 +45,7 @@ from .layout import DIRECTION_TOL
 from .lsq import broyden_update, damped_step
 from .target import roll_error
 from .varmodel import FD_STEP, TipModel, Vars, pack_vars, tip_of, unpack_vars, variables
-from .vec3 import cross, dot, unit_or
+from .vec3 import across, dot
 
 __all__ = ["TRACK_PULL", "TRACK_STEPS", "TRACK_REST", "TRACK_GUARD", "TRACK_GUARD_FLOOR", "TrackSpace", "track_space", "track"]
 
@@ -115,10 +115,9 @@ def track_space(lim):
 @leaf_kernel
 def _target_rows(tgt):
     """The TrackTarget of a Target."""
-    z = tgt.z
-    e1 = unit_or(cross(z, (1.0, 0.0, 0.0) if abs(z[0]) < 0.9 else (0.0, 1.0, 0.0)), (1.0, 0.0, 0.0))
+    e1, e2 = across(tgt.z)
     rows = 6 if tgt.has_roll else (5 if tgt.has_dir else 3)
-    return TrackTarget(tgt.p, e1, cross(z, e1), tgt.x, tgt.y, rows)
+    return TrackTarget(tgt.p, e1, e2, tgt.x, tgt.y, rows)
 
 
 @leaf_kernel

@@ -12,7 +12,7 @@ import numpy as np
 
 from ._jit import leaf_kernel
 
-__all__ = ["row", "put", "add", "sub", "mul", "axpy", "dot", "cross", "norm", "scaled_norm", "unit_or", "angle"]
+__all__ = ["row", "put", "add", "sub", "mul", "axpy", "dot", "cross", "norm", "scaled_norm", "unit_or", "across", "angle"]
 
 
 @leaf_kernel
@@ -86,6 +86,13 @@ def unit_or(a, fallback):
     if n > 1e-300:
         return (a[0] / n, a[1] / n, a[2] / n)
     return fallback
+
+
+@leaf_kernel
+def across(z):
+    """Two unit vectors e1, e2 = z × e1 across the unit vector z (e1 = (1, 0, 0) for z = 0)."""
+    e1 = unit_or(cross(z, (1.0, 0.0, 0.0) if abs(z[0]) < 0.9 else (0.0, 1.0, 0.0)), (1.0, 0.0, 0.0))
+    return e1, cross(z, e1)
 
 
 @leaf_kernel
