@@ -358,9 +358,10 @@ def test_a_targets_file_among_obstacles_names_what_does_not_go_with_it(tmp_path,
 
 def test_the_seed_bank_grows_in_clutter_until_enough_seeds_clear_it():
     from fabrikc._avoid import BANK, _nearest_clear_seeds
+    from fabrikc._solver import target_values
 
     robot, scene, targets = _crsolver("cr3", "octahedron", 1)
-    seeds = list(_nearest_clear_seeds(robot, scene, targets[0, :3], targets[0, 3:], 0.0, 256))
+    seeds = list(_nearest_clear_seeds(robot, scene, target_values(targets[0, :3], targets[0, 3:], None, "fabrikc"), 0.0, 256))
     assert len(seeds) == 256
     first_block = fabrikc.random_configurations(robot, BANK, np.random.default_rng(20261217))
     clear_in_first = sum(fabrikc.clearance(robot, fabrikc.Configuration(robot, *c.T), scene).distance >= 0.0 for c in first_block)
@@ -370,18 +371,26 @@ def test_the_seed_bank_grows_in_clutter_until_enough_seeds_clear_it():
 
 
 @pytest.mark.parametrize("spheres_only", [True, False])
-def test_seeds_come_nearest_the_target_first(spheres_only):
-    # the score, |p_tip − p*|²/reach² + 1 − ẑ_tip·ẑ*, from forward kinematics of each seed
+@pytest.mark.parametrize("kind", ["position", "direction", "pose"])
+def test_seeds_come_nearest_the_target_first(spheres_only, kind):
+    # the score, |p_tip − p*|²/reach² + 1 − ẑ_tip·ẑ* (a position: without its direction term; a
+    # full pose: ẑ* its rotation's z axis), from forward kinematics of each seed
     from fabrikc._avoid import _nearest_clear_seeds
+    from fabrikc._solver import target_values
 
     robot, scene, targets = _crsolver("cr4", "cube", 1)
     if not spheres_only:
         scene = fabrikc.Scene(scene.obstacles + (fabrikc.HalfSpace((0.0, 0.0, -50.0), (0.0, 0.0, 1.0)),), units=scene.units)
     p, z = targets[0, :3], targets[0, 3:] / np.linalg.norm(targets[0, 3:])
-    seeds = list(_nearest_clear_seeds(robot, scene, p, targets[0, 3:], 0.0, 40))
+    x = np.array([0.3, -0.8, 0.5]) - (np.array([0.3, -0.8, 0.5]) @ z) * z
+    x /= np.linalg.norm(x)
+    rotation = np.column_stack([x, np.cross(z, x), z])  # a rotation whose z axis is z, its roll arbitrary
+    direction, orientation = {"position": (None, None), "direction": (3.0 * z, None), "pose": (None, rotation)}[kind]
+    seeds = list(_nearest_clear_seeds(robot, scene, target_values(p, direction, orientation, "fabrikc"), 0.0, 40))
     assert len(seeds) == 40
     tips = [fabrikc.forward(robot, c).tip for c in seeds]
-    score = [np.sum((t[:3, 3] - p) ** 2) / robot.reach**2 + 1.0 - t[:3, 2] @ z for t in tips]
+    weight = 0.0 if kind == "position" else 1.0
+    score = [np.sum((t[:3, 3] - p) ** 2) / robot.reach**2 + weight * (1.0 - t[:3, 2] @ z) for t in tips]
     assert np.all(np.diff(score) >= -1e-12)
     for cfg in seeds[::8]:
         assert fabrikc.clearance(robot, fabrikc.Configuration(robot, *cfg.T), scene).distance >= 0.0

@@ -28,14 +28,14 @@ from typing import Any
 
 import numpy as np
 
-from ._clearance import Clearance, clearance, clearance_rows
+from ._clearance import Clearance, clearance, clearance_rows, spheres_clearance
 from ._compiled import arrays_of
 from ._core.clearing import clear_configuration
 from ._core.entry import forward_tips
-from ._core.layout import Info, pack_clear_params
+from ._core.layout import Info, output_configuration, pack_clear_params
 from ._errors import InputError
-from ._options import PREFER, Prefer
-from ._orientation import rotation_of, row_target
+from ._options import PREFER, Prefer, check_options
+from ._orientation import row_target
 from ._model import Configuration, Robot
 from ._results import IN_COLLISION, SolveResult
 from ._sampling import random_configurations
@@ -138,7 +138,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     the first clear solution (the caller's start first); ``"clearance"`` and ``"least_bend"``
     go on through every seed within the budget and return the clear solution of most clearance,
     or of least bending (Σθ²)."""
-    from ._solver import solve, target_values
+    from ._solver import solve, solve_checked, target_values
 
     checked_margin(margin)
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 0:
@@ -150,7 +150,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     first = Attempt(None, budget if seeds == 0 else max(int(FIRST_SHARE * budget), min(budget, SEED_MAX_ITER)))
     result = solve(robot, position, direction, max_iter=first.max_iter, **options)
     used, restarts = result.iterations, result.restarts
-    best, best_clear, best_attempt = result, clearance(robot, result.configuration, scene), first
+    best, best_clear, best_attempt = result, _clearance_of(result, scene), first
     chosen: tuple[float, SolveResult, Clearance, Attempt] | None = None  # (the preference's cost, the solution, its clearance, its attempt)
     if result.converged and best_clear.distance >= margin:
         chosen = (_cost(prefer, result, best_clear), result, best_clear, first)
@@ -159,30 +159,26 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     if result.reason in ("beyond reach", "outside the bending limits"):
         return ClearedResult(best, best_clear, margin, used, restarts, first)
     options.pop("initial", None)
-    target: tuple[tuple[float, ...], int] | None = None  # the kernels' target floats and kind, made for the first clearing
+    target = target_values(position, direction, options.get("orientation"), options["method"])  # as the first solve checked it
+    opts = check_options(result.tol, 0, options["method"], result.tol)
     clearings = CLEAR_TRIES if len(scene.spheres()[0]) == len(scene.obstacles) else 0
     met = 0  # the seeds' solutions that met the target
     clearest_met = best_clear.distance if result.converged else -math.inf  # the most clearance among them
     best_converged = result.converged
-    aim = direction
-    if aim is None and options.get("orientation") is not None:
-        aim = rotation_of(options["orientation"])[2::3]  # the orientation's z axis: its third column
-    for start in _nearest_clear_seeds(robot, scene, position, aim, margin, seeds):
+    for start in _nearest_clear_seeds(robot, scene, target, margin, seeds):
         if used >= budget:
             break
         attempt = Attempt(start, min(budget - used, SEED_MAX_ITER))
-        trial = solve(robot, position, direction, initial=start, max_iter=attempt.max_iter, **options)
+        trial = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), bool(options.get("history")))
         used, restarts = used + trial.iterations, restarts + trial.restarts + 1
         if not trial.converged:
             continue
-        clear = clearance(robot, trial.configuration, scene)
+        clear = _clearance_of(trial, scene)
         met += 1
         least = clear.distance > clearest_met  # collides less than every solution met before it
         clearest_met = max(clearest_met, clear.distance)
         if clear.distance < margin and least and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
             clearings -= 1
-            if target is None:
-                target = target_values(position, direction, options.get("orientation"), options["method"])
             cleared, steps, polish_restarts = _cleared(robot, scene, margin, target, trial, (position, direction, options), budget - used)
             used, restarts = used + steps, restarts + polish_restarts
             if cleared is not None:
@@ -225,8 +221,17 @@ def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[tuple[floa
     used = steps + polished.iterations
     if not polished.converged:
         return None, used, polished.restarts
-    clear = clearance(robot, polished.configuration, scene)
+    clear = _clearance_of(polished, scene)
     return ((polished, clear, attempt) if clear.distance >= margin else None), used, polished.restarts
+
+
+def _clearance_of(result: SolveResult, scene: Scene) -> Clearance:
+    """The clearance of a solution's body to the scene (the robot's units): the compiled one,
+    straight from the result's rows, for a scene of spheres (every solution of a search is
+    checked: the Configuration and the general path cost more than the check itself)."""
+    if len(scene.spheres()[0]) == len(scene.obstacles) and scene.obstacles:
+        return spheres_clearance(result._robot, output_configuration(result._out, result._robot.n_segments), scene)
+    return clearance(result._robot, result.configuration, scene)
 
 
 def checked_margin(margin: Any) -> float:
@@ -312,9 +317,10 @@ def _ranking(tips: np.ndarray, reach: float) -> np.ndarray:
     return np.ascontiguousarray(np.hstack([(p * p).sum(axis=1, keepdims=True), -2.0 * p / reach, -tips[:, 3:]]))
 
 
-def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: Any, margin: float, count: int) -> Iterator[np.ndarray]:
+def _nearest_clear_seeds(robot: Robot, scene: Scene, target: tuple[tuple[float, ...], int], margin: float, count: int) -> Iterator[np.ndarray]:
     """Up to ``count`` bank configurations, nearest the target first (a full pose: by its position
-    and direction, the roll left to the finish), whose bodies clear the scene."""
+    and direction, the roll left to the finish), whose bodies clear the scene. ``target``:
+    ``_solver.target_values`` of the query (its direction not yet normalized)."""
     spheres_only = len(scene.spheres()[0]) == len(scene.obstacles)
     if spheres_only:
         cfgs, ranking = _clear_bank(robot, scene, margin, count)
@@ -324,13 +330,10 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: A
         if kept is None:
             kept = robot._derived["bank_ranking"] = _ranking(tips, robot.reach)
         ranking = kept
-    query = np.zeros(7)
-    query[0] = 1.0
-    query[1:4] = np.asarray(position, dtype=float)
-    if direction is not None:
-        z = np.asarray(direction, dtype=float)
-        query[4:] = z / math.sqrt(float(z @ z))
-    score = ranking @ query  # one product: a sum over the bank's columns costs four times more
+    (x, y, z, zx, zy, zz, *_roll), kind = target
+    size = math.sqrt(zx * zx + zy * zy + zz * zz) if kind else 0.0
+    unit = 1.0 / size if size > 0.0 else 0.0  # a position: its direction is not counted
+    score = ranking @ np.array((1.0, x, y, z, zx * unit, zy * unit, zz * unit))  # one product: a sum over the bank's columns costs four times more
     if spheres_only:
         yield from (cfgs[k] for k in _smallest(score, count))
         return
@@ -344,14 +347,15 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, position: Any, direction: A
 
 
 def _smallest(values: np.ndarray, count: int) -> np.ndarray:
-    """Indices of the ``count`` smallest values, smallest first (a partition, then a sort of
-    those only: the whole bank's sort cost more than the solves it orders)."""
+    """Indices of the ``count`` smallest values, smallest first: a partition, then a sort of
+    those only, where they are fewer than half (the whole bank's sort cost more than the solves
+    it orders); else one sort (a cluttered scene's few clear seeds: the partition costs more)."""
     if count <= 0 or values.size == 0:
         return np.zeros(0, dtype=np.int64)
-    if count < values.size:
+    if 2 * count < values.size:
         part = np.argpartition(values, count - 1)[:count]
         return part[np.argsort(values[part], kind="stable")]
-    return np.argsort(values, kind="stable")
+    return np.argsort(values, kind="stable")[:count]
 
 
 def clear_batch(robot: Robot, targets: np.ndarray, kind: int, cfg: np.ndarray, info: np.ndarray, tol: float,

@@ -29,7 +29,7 @@ from ._core.clearance import many_clearances, sphere_clearance
 from ._model import Configuration, Robot, SegmentType
 from ._scene import Obstacle, Scene, Sphere, as_scene
 
-__all__ = ["Clearance", "clearance", "clearance_rows", "point_at", "TOL"]
+__all__ = ["Clearance", "clearance", "spheres_clearance", "clearance_rows", "point_at", "TOL"]
 
 #: Certified accuracy of a clearance, relative to the robot's longest reach (sum of the
 #: segments' maximum lengths).
@@ -157,12 +157,9 @@ def clearance(robot: Robot, configuration: Configuration, scene: Scene | Sequenc
     best = Clearance(math.inf, None, None, None)
     if not scene.obstacles:
         return best
-    spheres, packed = scene.spheres()
+    spheres = scene.spheres()[0]
     if len(spheres):
-        arrays = arrays_of(robot)
-        out = np.empty(4)
-        sphere_clearance(arrays.table, arrays.base, configuration._rows, arrays.body, packed, out)
-        best = Clearance(float(out[0]), int(out[1]), float(out[2]), int(spheres[int(out[3])]))
+        best = spheres_clearance(robot, configuration._rows, scene)
     if len(spheres) == len(scene.obstacles):
         return best  # spheres only: the search among obstacles asks this of every solution it finds
     tol = TOL * sum(seg.length_max for seg in robot.segments)
@@ -173,6 +170,18 @@ def clearance(robot: Robot, configuration: Configuration, scene: Scene | Sequenc
             if dj - seg.radius < best.distance:
                 best = Clearance(dj - seg.radius, i, sj, j)
     return best
+
+
+def spheres_clearance(robot: Robot, rows: np.ndarray, scene: Scene) -> Clearance:
+    """:func:`clearance` to the spheres of a scene in the robot's units (it has one at least),
+    of a configuration's rows (n, 3), read-only (a Configuration's, or a result's): the search
+    among obstacles asks this of every solution it finds."""
+    spheres, packed = scene.spheres()
+    arrays = arrays_of(robot)
+    out = np.empty(4)
+    sphere_clearance(arrays.table, arrays.base, rows, arrays.body, packed, out)
+    distance, segment, s, j = out.tolist()
+    return Clearance(distance, int(segment), s, int(spheres[int(j)]))
 
 
 def clearance_rows(robot: Robot, cfgs: np.ndarray, scene: Scene) -> np.ndarray:

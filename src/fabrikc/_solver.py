@@ -17,13 +17,13 @@ from ._core.geometry import forward_frames
 from ._core.layout import Fault, TargetKind, fault_message
 from ._errors import InputError
 from ._model import Configuration, Robot
-from ._options import DEFAULT_MAX_ITER, Method, check_options
+from ._options import DEFAULT_MAX_ITER, Method, SolveOptions, check_options
 from ._orientation import agreed_direction, rotation_of
 from ._results import ForwardResult, SolveResult, UnreachableTarget
 from ._scene import Obstacle, Scene
 
 __all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "pose_floats", "target_kind", "target_values",
-           "raise_input_fault"]
+           "raise_input_fault", "solve_checked"]
 
 
 def _read3(value: Any, what: str) -> tuple[float, float, float]:
@@ -166,6 +166,22 @@ def _raise_fault(robot: Robot, initial: Any, fault: int, target: Sequence[float]
     if fault == Fault.START_NOT_FINITE:
         as_configuration(robot, initial)  # raises
     raise_input_fault(fault, target)
+
+
+def solve_checked(robot: Robot, start: np.ndarray, target: tuple[tuple[float, ...], int], opts: SolveOptions, history: bool) -> SolveResult:
+    """:func:`solve` from ``start`` (n, 3), read-only (``initial_array``), of a target as
+    :func:`target_values` gives it, by checked options (``check_options``), without checking
+    them again: the search among obstacles restarts a query from its seeds this way, once the
+    query's first :func:`solve` has checked its target and options (and so compiled or loaded
+    the kernel) and the seeds are configurations inside the limits."""
+    (x, y, z, zx, zy, zz, xx, xy, xz), kind = target
+    tol, max_iter, method, code = opts
+    arrays = arrays_of(robot)
+    out = np.empty(arrays.out_size + (max_iter + 1 if history else 0))
+    fault = SOLVE_PACKED[code](arrays.blob, start, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, 0)
+    if fault:
+        raise_input_fault(fault, (x, y, z, zx, zy, zz))
+    return SolveResult(robot, out, tol, method, history, kind != 0, kind == 2)
 
 
 def solve(
