@@ -356,6 +356,30 @@ def test_a_targets_file_among_obstacles_names_what_does_not_go_with_it(tmp_path,
     assert err.strip() == "fabrikc: 1 rows, 0 converged, in collision: 1"
 
 
+def test_the_nearest_miss_met_before_the_clearings_begin_is_cleared():
+    # cr4 in the octahedron, full pose 31: the solution from the straight start collides (by 0.39 m)
+    # and no seed's solution clears the scene within the budget; the nearest miss comes among the
+    # first few seeds, before the clearings begin, and clearing it is what meets the target clear
+    from benchmarks._reference import rotation_angles, tip_frames
+
+    robot = fabrikc.load_robot(CRSOLVER / "robots" / "cr4.toml")
+    scene = fabrikc.load_scene(CRSOLVER / "scenes" / "octahedron.toml")
+    row = np.loadtxt(CRSOLVER / "cr4_octahedron.pose.csv", delimiter=",", skiprows=1)[31]
+    r = fabrikc.solve(robot, row[:3], orientation=row[3:7], obstacles=scene, tol=1e-5)
+    assert r.converged, r.reason
+    assert r.iterations <= 1000 and r.attempt is not None and r.attempt.start is not None
+    assert sampled_clearance(robot, r.configuration, scene.obstacles) >= r.clearance.distance - 1e-12 >= -1e-12
+    p, R = tip_frames(robot, r.configuration.as_array()[None])
+    assert np.linalg.norm(p[0] - row[:3]) <= 1e-5
+    w, x, y, z = row[3:7] / np.linalg.norm(row[3:7])
+    target = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                       [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                       [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    assert rotation_angles(R, target[None])[0] <= 1e-6
+    again = fabrikc.solve(robot, row[:3], orientation=row[3:7], initial=r.attempt.start, max_iter=r.attempt.max_iter, tol=1e-5)
+    assert np.allclose(again.configuration.as_array(), r.configuration.as_array(), atol=1e-12)  # the attempt gives it again
+
+
 def test_the_seed_bank_grows_in_clutter_until_enough_seeds_clear_it():
     from fabrikc._avoid import BANK, _nearest_clear_seeds
     from fabrikc._solver import target_values

@@ -9,13 +9,13 @@ MAX_BLOCKS times that until ``seeds`` of them clear the scene): the ``seeds`` wh
 nearest the target, the target's direction counted too, and whose bodies clear the scene. The
 solve from the caller's start may use FIRST_SHARE of ``max_iter`` when seeds follow it. A
 start bent and near the target goes straight to the finish (``solve``'s rule), so it lands on
-a solution near itself, clear as it is. Among spheres, a seed's solution that meets the target
-but collides is cleared (``_core.clearing``: moved along the self-motion until every segment
-keeps the margin, the target kept; then polished by ``solve`` from there), up to CLEAR_TRIES
-times per query, once CLEAR_AFTER seeds' solutions have met the target or CLEAR_SHARE of the
-budget is spent, and only for a solution that collides less than every one met before it, so
-that the tries go to the nearest misses (a seed that converges clear costs a few iterations, a
-clearing tens of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
+a solution near itself, clear as it is. Among spheres, the nearest miss (of the solutions that
+meet the target but collide, the one of most clearance, the caller's start's included) is
+cleared (``_core.clearing``: moved along the self-motion until every segment keeps the margin,
+the target kept; then polished by ``solve`` from there), once CLEAR_AFTER seeds' solutions
+have met the target or CLEAR_SHARE of the budget is spent, and again whenever a nearer miss
+comes, up to CLEAR_TRIES times per query (a seed that converges clear costs a few
+iterations, a clearing tens of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
 whose every converged solution collides ends as "in collision" with the one of most clearance.
 """
 
@@ -163,34 +163,33 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     opts = check_options(result.tol, 0, options["method"], result.tol)
     clearings = CLEAR_TRIES if len(scene.spheres()[0]) == len(scene.obstacles) else 0
     met = 0  # the seeds' solutions that met the target
-    clearest_met = best_clear.distance if result.converged else -math.inf  # the most clearance among them
     best_converged = result.converged
+    untried = best_converged and best_clear.distance < margin  # the nearest miss so far is not yet cleared
     for start in _nearest_clear_seeds(robot, scene, target, margin, seeds):
         if used >= budget:
             break
         attempt = Attempt(start, min(budget - used, SEED_MAX_ITER))
         trial = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), bool(options.get("history")))
         used, restarts = used + trial.iterations, restarts + trial.restarts + 1
-        if not trial.converged:
-            continue
-        clear = _clearance_of(trial, scene)
-        met += 1
-        least = clear.distance > clearest_met  # collides less than every solution met before it
-        clearest_met = max(clearest_met, clear.distance)
-        if clear.distance < margin and least and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
-            clearings -= 1
-            cleared, steps, polish_restarts = _cleared(robot, scene, margin, target, trial, (position, direction, options), budget - used)
+        found: tuple[SolveResult, Clearance, Attempt] | None = None  # a clear solution
+        if trial.converged:
+            clear = _clearance_of(trial, scene)
+            met += 1
+            if clear.distance >= margin:
+                found = (trial, clear, attempt)
+            elif not best_converged or clear.distance > best_clear.distance:
+                best, best_clear, best_converged, best_attempt = trial, clear, True, attempt
+                untried = True
+        if found is None and untried and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
+            clearings, untried = clearings - 1, False
+            found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
             used, restarts = used + steps, restarts + polish_restarts
-            if cleared is not None:
-                trial, clear, attempt = cleared
-        if clear.distance >= margin:
+        if found is not None:
             if prefer == "start":
-                return ClearedResult(trial, clear, margin, used, restarts, attempt)
-            cost = _cost(prefer, trial, clear)
+                return ClearedResult(*found[:2], margin, used, restarts, found[2])
+            cost = _cost(prefer, found[0], found[1])
             if chosen is None or cost < chosen[0]:
-                chosen = (cost, trial, clear, attempt)
-        elif not best_converged or clear.distance > best_clear.distance:
-            best, best_clear, best_converged, best_attempt = trial, clear, True, attempt
+                chosen = (cost, *found)
     if chosen is not None:
         return ClearedResult(chosen[1], chosen[2], margin, used, restarts, chosen[3])
     return ClearedResult(best, best_clear, margin, used, restarts, best_attempt)
