@@ -199,7 +199,7 @@ def _actuation(res: dict[str, Any]) -> list[str]:
 def _path(res: dict[str, Any]) -> list[str]:
     L = ["### Following a path (`fabrikc.solve_path`)\n",
          "Smooth paths through random configurations (bending vectors and lengths interpolated, about 1 % of their ranges apart), "
-         "from the path's first configuration, every waypoint from the previous solution in one compiled loop (the tracker: the nearest solution, bends pulled 1 % towards straight). Step: the change "
+         "from the path's first configuration, every waypoint from the previous solution in one compiled loop (the tracker: the nearest solution, the bends pulled towards straight in proportion to the last step). Step: the change "
          "between consecutive solutions, L∞ in range-normalized bend-vector coordinates, against the path's own largest. Time: the "
          "loop's wall time per waypoint (median of 5 runs, the call's Python around it included), and each waypoint's own time "
          "inside the same compiled loop (a monotonic clock read around each waypoint's solve; the median of 5 runs of the path): "
@@ -219,11 +219,15 @@ def _path_spread(res: dict[str, Any]) -> list[str]:
     first = next(iter(rows.values()))
     L = [f"Not one path but {first['paths']} per robot (the same generator and spacing, seeds 1–{first['paths']}, "
          f"{first['waypoints']} waypoints each), untimed: the paths within the step goal, the paths that flag a jump, "
-         "success over all their waypoints, and each path's largest step over its own.\n",
-         "| robot | paths within 2× | paths with a jump | success | ratios (sorted) |", "|---|---|---|---|---|"]
+         "success over all their waypoints, and each path's largest step over its own; then paths ten times finer "
+         "(0.1 % of the ranges apart, as a 1 kHz loop sees a slow motion, seeds 1–4, 2000 waypoints each).\n",
+         "| robot | paths within 2× | paths with a jump | success | ratios (sorted) | finer: within 2× | finer: ratios |",
+         "|---|---|---|---|---|---|---|"]
     for key, e in rows.items():
         ratios = ", ".join(f"{r:.2f}" for r in sorted(e["ratios"]))
-        L.append(f"| {key} | {e['within_goal']} of {e['paths']} | {e['with_jumps']} | {e['success']:.4f} | {ratios} |")
+        slow = e.get("slow_ratios")  # results from before the finer paths were measured have none
+        finer = (f"{e['slow_within_goal']} of {len(slow)}", ", ".join(f"{r:.2f}" for r in sorted(slow))) if slow else ("–", "–")
+        L.append(f"| {key} | {e['within_goal']} of {e['paths']} | {e['with_jumps']} | {e['success']:.4f} | {ratios} | {finer[0]} | {finer[1]} |")
     return L + [""]
 
 

@@ -177,6 +177,8 @@ class PathSpread:
     within_goal: int  # paths whose largest step is at most 2x their own
     with_jumps: int  # paths with a waypoint flagged as a jump (every one false: the paths are smooth)
     ratios: list[float]  # largest step over the path's own, per path
+    slow_ratios: list[float]  # the same for paths ten times finer (0.1 % apart), as a 1 kHz loop sees them
+    slow_within_goal: int
 
 
 def _robots() -> dict[str, fabrikc.Robot]:
@@ -200,8 +202,22 @@ def bench_path_spread(n_waypoints, seeds, report) -> dict[str, PathSpread]:
             jumps += bool(res.jump.any())
             ok += int(verified(robot, res.configurations, P, Z).sum())
             count += len(P)
-        row = PathSpread(seeds, len(P), ok / count, sum(r <= 2.0 for r in ratios), jumps, ratios)
+        slow = [_path_ratio(robot, smooth_path(robot, 3, 1000, np.random.default_rng(seed))) for seed in range(1, SLOW_PATHS + 1)]
+        row = PathSpread(seeds, len(P), ok / count, sum(r <= 2.0 for r in ratios), jumps, ratios, slow, sum(r <= 2.0 for r in slow))
         out[name] = row
-        report(f"path spread {name}: {row.within_goal}/{seeds} paths within 2x, {row.with_jumps} with a jump, success {row.success:.4f}")
+        report(f"path spread {name}: {row.within_goal}/{seeds} paths within 2x, {row.with_jumps} with a jump, success {row.success:.4f}; "
+               f"ten times finer: {row.slow_within_goal}/{SLOW_PATHS} within 2x")
     return out
+
+
+#: Paths ten times finer per robot in ``bench_path_spread`` (2000 waypoints each).
+SLOW_PATHS = 4
+
+
+def _path_ratio(robot, cfgs) -> float:
+    """The largest step of ``solve_path`` along the poses of configurations ``cfgs`` (from the
+    first of them) over the path's own largest step."""
+    P, Z = _tip_poses(robot, cfgs)
+    res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
+    return float(res.step.max()) / float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())
 
