@@ -264,7 +264,7 @@ def test_info_and_output_round_trip():
     cfg[1, 2] = 3.5
     hist[3] = 1.25
     assert layout.output_configuration(out, 2)[1, 2] == 3.5 and layout.output_history(out, 2)[3] == 1.25
-    assert out.shape == (layout.N_INFO + 6 + 4,) and layout.N_INFO == max(Info) + 1  # LAST_STEP: the last, one value
+    assert out.shape == (layout.N_INFO + 6 + 4,) and layout.N_INFO == max(Info) + 3  # TIP_X: the last, three values
 
 
 def test_params_round_trip():

@@ -79,13 +79,12 @@ def _bends(robot, cfg):
     return np.concatenate([cfg[:, 0] * np.cos(cfg[:, 1]) / tmax, cfg[:, 0] * np.sin(cfg[:, 1]) / tmax])
 
 
-def _stationarity(robot, before, after, p, z, last):
+def _stationarity(robot, before, after, p, z):
     """The tracker's problem checked separately, by the reference forward kinematics: from
     the configuration ``before`` to ``after``, min |u - u*|² over range-normalized bend
-    vectors u (u* = u_before, each bend of normalized length s shortened by
-    last·min(γ s / (1 - s²), κ), ``last`` the step into ``before``) with the tip on (p, z).
-    Returns (the part of u - u* in the null space of the rows' Jacobian, which is zero at the
-    optimum (no bend on its limit), the rows' largest error)."""
+    vectors u (u* = u_before / (1 + β)) with the tip on (p, z). Returns (the part of u - u*
+    in the null space of the rows' Jacobian, which is zero at the optimum (no bend on its
+    limit), the rows' largest error)."""
     m = robot.n_segments
     tmax = np.radians([s.max_bend_deg for s in robot.segments])
     lengths = after[:, 2]
@@ -99,11 +98,7 @@ def _stationarity(robot, before, after, p, z, last):
         return np.concatenate([tp[0] - p, 100.0 * np.array([tz[0] @ e1, tz[0] @ e2])])
 
     u = _bends(robot, after)
-    gamma, kappa = fabrikc._core.tracking.TRACK_PULL, fabrikc._core.tracking.TRACK_PULL_CAP
-    u0 = _bends(robot, before)
-    s = np.hypot(u0[:m], u0[m:])
-    shrink = np.maximum(s - last * np.minimum(gamma * s / (1.0 - s * s), kappa), 0.0) / s
-    goal = u0 * np.concatenate([shrink, shrink])
+    goal = _bends(robot, before) / (1.0 + fabrikc._core.tracking.TRACK_PULL)
     jac = np.array([(rows(u + 1e-7 * np.eye(2 * m)[j]) - rows(u)) / 1e-7 for j in range(2 * m)]).T
     null = np.eye(2 * m) - np.linalg.pinv(jac) @ jac
     return np.abs(null @ (u - goal)).max(), np.abs(rows(u)).max()
@@ -121,19 +116,8 @@ def test_a_redundant_robot_moves_to_the_nearest_shape_pulled_straight(case1):
     inside = np.flatnonzero((res.configurations[1:, :, 0] < np.radians(85.0)).all(axis=1)) + 1  # no bend on a limit
     assert len(inside) >= 50
     for i in inside[:: len(inside) // 5]:
-        off, err = _stationarity(case1, res.configurations[i - 1], res.configurations[i], P[i], Z[i], res.step[i - 1])
+        off, err = _stationarity(case1, res.configurations[i - 1], res.configurations[i], P[i], Z[i])
         assert off <= 2e-4 and err <= 1e-3, i
-
-
-def test_a_target_that_holds_still_does_not_move_the_robot(case1):
-    # the pull towards straight is per unit of the path's motion: a control loop holding one pose
-    # keeps its shape (a pull of a share per waypoint would straighten it a little every call)
-    cfg = fabrikc.random_configurations(case1, 1, np.random.default_rng(11))[0]
-    P, Z = tip_poses(case1, np.repeat(cfg[None], 40, axis=0))
-    res = fabrikc.solve_path(case1, P, Z, initial=cfg)
-    assert res.converged.all() and not res.jump.any()
-    assert res.step.max() <= 1e-9
-    assert np.abs(res.configurations - cfg).max() <= 1e-9
 
 
 def test_the_tracker_keeps_the_limits():

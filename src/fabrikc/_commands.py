@@ -20,7 +20,7 @@ from ._io import load_actuation, load_configuration, load_robot
 from ._scene import load_scene
 from ._model import Robot
 from ._output import CLEARANCE_COLUMNS, Extra, dumps, summary_line
-from ._path import path_part
+from ._path import solve_path
 from ._results import BatchResult
 from ._stream import OUTPUT_CHUNK, Progress, solved_locally, stream_rows
 from ._solver import forward, solve
@@ -125,10 +125,9 @@ def track(args: argparse.Namespace, out: TextIO) -> int:
     options = {"tol": args.tol, "max_iter": args.max_iter, "method": args.method, "max_step": args.max_step}
     names = ["step", "jump"] + (["tendon_step"] if robot.has_tendons else [])
     start: list[Any] = [initial]  # the last converged solution, carried from chunk to chunk
-    last = [-1.0]  # and the tracker's last step (``_path.path_part``)
 
     def solve_chunk(chunk: TargetChunk) -> tuple[BatchResult, Extra]:
-        res, last[0] = path_part(robot, chunk.positions, chunk.directions, last[0], initial=start[0], orientations=chunk.orientations, **options)
+        res = solve_path(robot, chunk.positions, chunk.directions, initial=start[0], orientations=chunk.orientations, **options)
         done = np.flatnonzero(res.converged)
         if done.size:
             start[0] = res.configurations[done[-1]]

@@ -22,7 +22,7 @@ from ._batch import batch_arrays, cleared_arrays, target_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.entry import solve_many
-from ._core.layout import N_INFO, Info, Param, TargetKind, pack_params
+from ._core.layout import N_INFO, Param, TargetKind, pack_params
 from ._errors import InputError
 from ._model import Robot, SegmentType
 from ._options import DEFAULT_MAX_ITER, Method, check_options
@@ -31,7 +31,7 @@ from ._scene import Obstacle, Scene, as_scene
 from ._avoid import DEFAULT_SEEDS
 from ._solver import initial_array, target_kind
 
-__all__ = ["bend_coordinates", "PathResult", "solve_path", "path_part", "step_sizes", "DEFAULT_MAX_STEP"]
+__all__ = ["bend_coordinates", "PathResult", "solve_path", "step_sizes", "DEFAULT_MAX_STEP"]
 
 #: A waypoint whose solution moved by more than this (a tenth of every range) is a jump.
 DEFAULT_MAX_STEP = 0.1
@@ -101,9 +101,8 @@ def solve_path(
 ) -> PathResult:
     """Solve the waypoints of a path in order, each from the last converged solution before it.
 
-    With method ``"fabrikc"`` a waypoint goes to the nearest solution, its bends pulled towards
-    straight in proportion to the last step (harder near their limits, none while the target
-    holds still) so that they keep away from their limits (``_core.tracking``: a few
+    With method ``"fabrikc"`` a waypoint goes to the nearest solution, its bends pulled 1 %
+    towards straight so that they keep away from their limits (``_core.tracking``: a few
     Gauss–Newton steps that keep to the target), and to the whole solver from the same start
     where that does not meet it; the other methods solve every waypoint by themselves.
 
@@ -125,19 +124,6 @@ def solve_path(
             step says how far the robot had to move (``jump``). ``clearance`` and
             ``in_collision`` as in :class:`BatchResult`.
     """
-    options = {"initial": initial, "max_step": max_step, "tol": tol, "max_iter": max_iter, "method": method, "obstacles": obstacles,
-               "margin": margin, "seeds": seeds, "orientations": orientations}
-    return path_part(robot, positions, directions, -1.0, **options)[0]
-
-
-def path_part(robot: Robot, positions: npt.ArrayLike, directions: npt.ArrayLike | None, last_step: float, *, initial: Any = None,
-              max_step: float | None = None, tol: float | None = None, max_iter: int = DEFAULT_MAX_ITER, method: Method = "fabrikc",
-              obstacles: Scene | Sequence[Obstacle] | None = None, margin: float = 0.0, seeds: int = DEFAULT_SEEDS,
-              orientations: npt.ArrayLike | None = None) -> tuple[PathResult, float]:
-    """:func:`solve_path` of one part of a path, the tracker's pull carried across parts (the
-    CLI's ``track`` streams a path in chunks): ``last_step`` is the step its pull is scaled by
-    before the part's first waypoint (-1: none, a path's beginning); returns the part's result
-    and that step after its last waypoint, for the next part."""
     arrays = arrays_of(robot)
     tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
     limit = DEFAULT_MAX_STEP if max_step is None else float(max_step)
@@ -152,16 +138,13 @@ def path_part(robot: Robot, positions: npt.ArrayLike, directions: npt.ArrayLike 
     cfg = np.empty((n, robot.n_segments, 3))
     info = np.empty((n, N_INFO))
     if obstacles is not None:
-        tracked = pack_params(kind, tol, max_iter, code, False, last_step) if method == "fabrikc" else None
+        tracked = pack_params(kind, tol, max_iter, code, False) if method == "fabrikc" else None
         clear = _among(robot, targets, (kind, tracked), initial, (obstacles, margin, seeds), {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
         fields = cleared_arrays(cfg, info, tol, clear, margin)
-        if tracked is not None:
-            last_step = float(tracked[Param.LAST_STEP])  # _among carries it there
     else:
         if n:
             with compile_notice("batch solver"):
-                solve_many(arrays.blob, targets, start[None], pack_params(kind, tol, max_iter, code, initial is None, last_step), cfg, info, True)
-            last_step = float(info[-1, Info.LAST_STEP])
+                solve_many(arrays.blob, targets, start[None], pack_params(kind, tol, max_iter, code, initial is None), cfg, info, True)
         fields = batch_arrays(cfg, info, tol)
     before = _previous(cfg, fields["converged"], start, initial is not None)
     step = step_sizes(robot, before, cfg)
@@ -173,7 +156,7 @@ def path_part(robot: Robot, positions: npt.ArrayLike, directions: npt.ArrayLike 
     for arr in (step, jump):
         arr.setflags(write=False)
     return PathResult(robot=robot, method=method, has_direction=kind != TargetKind.POSITION.value, step=step, jump=jump, max_step=limit,
-                      tendon_step=tendon_step, has_orientation=kind == TargetKind.POSE.value, **fields), last_step
+                      tendon_step=tendon_step, has_orientation=kind == TargetKind.POSE.value, **fields)
 
 
 def _among(robot: Robot, targets: np.ndarray, kinds: tuple[int, np.ndarray | None], initial: Any, among: tuple[Any, float, int],
@@ -183,8 +166,7 @@ def _among(robot: Robot, targets: np.ndarray, kinds: tuple[int, np.ndarray | Non
     TargetKind value and, for the path tracker, the packed params of its blind solve: the
     path as without obstacles is kept up to its first waypoint that is not solved clear by
     the margin (:func:`_blind_prefix`), and after it a waypoint whose tracked solution from
-    the last one is clear keeps it. The tracker's last step is carried in the params'
-    LAST_STEP (a waypoint solved by the search does not change it)."""
+    the last one is clear keeps it."""
     from ._solver import solve
 
     obstacles, margin, seeds = among
@@ -196,13 +178,10 @@ def _among(robot: Robot, targets: np.ndarray, kinds: tuple[int, np.ndarray | Non
     if tracked is not None:
         first = _blind_prefix(robot, targets, initial, tracked, (scene, margin), (cfg, info, clear))
         start = cfg[first - 1].copy() if first else initial
-        if first:
-            tracked[Param.LAST_STEP] = info[first - 1, Info.LAST_STEP]
     for k in range(first, targets.shape[0]):
         one = (cfg[k : k + 1], info[k : k + 1], clear[k : k + 1])
         if tracked is not None and start is not None and _blind_prefix(robot, targets[k : k + 1], start, tracked, (scene, margin), one):
             start = cfg[k].copy()  # the tracked solution from the last one is clear
-            tracked[Param.LAST_STEP] = info[k, Info.LAST_STEP]
             continue
         z, orientation = row_target(targets[k], kind)
         r = solve(robot, targets[k, :3], z, initial=start, obstacles=obstacles, margin=margin, seeds=seeds, orientation=orientation, **options)

@@ -160,7 +160,6 @@ def _packed(blob, start, out, values, options):
     params[Param.METHOD] = method
     params[Param.SWITCH] = SWITCH_FRACTION
     params[Param.DEFAULT_START] = default
-    params[Param.LAST_STEP] = -1.0
     target = np.empty(TARGET_WIDTH)
     fault = checked_target(values, kind, target)
     for i in range(n):
@@ -258,7 +257,6 @@ def solve_many(blob: Array, targets: Array, starts: Array, params: Array, cfg_ou
     given = params.copy()
     tol = params[Param.TOL]
     ts = path_space(table)
-    ts.last[0] = params[Param.LAST_STEP]  # carried from the path's part before this call
     for j in range(targets.shape[0]):
         path_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], ts)
         if info_converged(info_out[j], tol):
@@ -302,7 +300,6 @@ def path_row(table, base, target, start, params, out, info, ts):
         if last >= 0.0 and step > TRACK_GUARD * max(last, TRACK_GUARD_FLOOR) and not pb.tgt.has_roll:
             step = _nearer(pr, step)
         ts.last[0] = step
-    info[Info.LAST_STEP] = ts.last[0]
 
 
 @kernel

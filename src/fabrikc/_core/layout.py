@@ -102,7 +102,6 @@ class Param(IntEnum):
     METHOD = 3  # a MethodCode
     SWITCH = 4  # fraction of the reach below which the Gauss–Newton finish is tried
     DEFAULT_START = 5  # 1: the start is the straight one, to be fitted to the target
-    LAST_STEP = 6  # a chained path's step before its first waypoint (the tracker's pull), -1: none
 
 
 N_PARAMS = len(Param)
@@ -158,7 +157,6 @@ class Info(IntEnum):
     NTRACE = 14  # rows of the trace written
     ORI_ERR = 15  # angle of R_tipᵀ R* (rad) with a full-pose target (0 otherwise)
     TIP_X = 16  # 16..18 the tip frame's x axis
-    LAST_STEP = 19  # a path's waypoint: the step its tracker's pull is scaled by after it (-1: none yet)
 
 
 N_INFO = len(Info) + 6  # TIP, TIP_DIR and TIP_X hold three values each
@@ -241,7 +239,7 @@ def unpack_blob(blob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return blob[:4, :4], blob[4:]
 
 
-def pack_params(kind: int, tol: float, max_iter: int, method: int, default_start: bool, last_step: float = -1.0) -> np.ndarray:
+def pack_params(kind: int, tol: float, max_iter: int, method: int, default_start: bool) -> np.ndarray:
     """The parameter array (N_PARAMS,) of the batch and trace entries; kind: a TargetKind
     (a bool stands for POSITION or DIRECTION)."""
     params = np.empty(N_PARAMS)
@@ -251,7 +249,6 @@ def pack_params(kind: int, tol: float, max_iter: int, method: int, default_start
     params[Param.METHOD] = method
     params[Param.SWITCH] = SWITCH_FRACTION
     params[Param.DEFAULT_START] = 1.0 if default_start else 0.0
-    params[Param.LAST_STEP] = last_step
     return params
 
 
@@ -352,7 +349,6 @@ def write_info(info, kinfo, unreachable):
     info[Info.NHIST] = kinfo.n_hist
     info[Info.NTRACE] = kinfo.n_trace
     info[Info.UNREACHABLE] = max(unreachable, kinfo.proof)
-    info[Info.LAST_STEP] = -1.0  # a path's waypoint writes its own (``entry.path_row``)
 
 
 @leaf_kernel

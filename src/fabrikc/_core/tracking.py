@@ -1,22 +1,18 @@
 """Path tracking (beyond the paper): a waypoint solved from the last waypoint's solution by
 Gauss–Newton steps that keep to the target, towards the nearest solution, the bends pulled
-towards straight in proportion to the path's motion.
+slightly towards straight.
 
 A redundant robot meets a pose with a whole family of shapes; a control loop following a
 path should move along that family as little as it can. From the last solution u₀, in
 range-normalized coordinates u (``_path.bend_coordinates``, the steps' metric: bend vectors b / θ_max,
 lengths / their range), a waypoint solves
 
-    min |u - u*|²  subject to  r(u) = 0 and the limits,   u* = u₀ with every bend shortened,
+    min |u - u*|²  subject to  r(u) = 0 and the limits,   u* = u₀ with its bends b₀ / (1 + β),
 
-bend k (normalized length s = |u₀,k| ≤ 1) by Δ·min(γ s / (1 - s²), κ): Δ the last waypoint's
-step, γ = TRACK_PULL, κ = TRACK_PULL_CAP. The nearest solution alone drifts onto the bending
-limits, where the self-motion runs out and the shape must then jump (on the benchmark's paths
-the nearest solution by scipy's SLSQP moved 3.6× the path's own largest step); the pull keeps
-the bends away from them, harder as a bend nears its limit. It is a pull per unit of the
-path's motion, not per waypoint: the same along a path sampled ten times finer (a pull of a
-fixed share per waypoint moved the five-segment arm 4.8× its own step there), none while the
-target holds still, and at most κ times the last step. r are the target's
+that is min |u - u₀|² + β|b|² up to a constant, β = TRACK_PULL. The nearest solution alone
+(β = 0) drifts onto the bending limits, where the self-motion runs out and the shape must
+then jump (on the benchmark's paths the nearest solution by scipy's SLSQP moved 3.6× the
+path's own largest step); the pull keeps the bends away from them. r are the target's
 rows: the tip position p - p*, and with a direction reach·(ẑ·e₁, ẑ·e₂) (e₁, e₂ ⟂ ẑ*),
 and with a full pose reach·ψ (the roll, ``target.roll_error``).
 
@@ -51,16 +47,10 @@ from .target import roll_error
 from .varmodel import FD_STEP, TipModel, Vars, pack_vars, tip_of, unpack_vars, variables
 from .vec3 import across, dot
 
-__all__ = ["TRACK_PULL", "TRACK_PULL_CAP", "TRACK_STEPS", "TRACK_REST", "TRACK_GUARD", "TRACK_GUARD_FLOOR", "TrackSpace", "track_space", "track"]
+__all__ = ["TRACK_PULL", "TRACK_STEPS", "TRACK_REST", "TRACK_GUARD", "TRACK_GUARD_FLOOR", "TrackSpace", "track_space", "track"]
 
-#: γ: the pull of a bend towards straight, per unit of the last waypoint's step, for a bend at
-#: s = |u| of its limit: γ s / (1 - s²). On the benchmark's paths 1 % apart, 0.63 (the old pull
-#: of 1 % per waypoint there) moved the five-segment arm 2.2× its path's own step, 1.0 2.2×,
-#: 1.5 1.7× (BENCHMARKS.md: path, path_spread).
-TRACK_PULL = 1.5
-#: κ: the most pull, in units of the last waypoint's step (the step then stays within about
-#: 1 + κ of the path's own).
-TRACK_PULL_CAP = 1.25
+#: β: the pull of the bends towards straight, per waypoint, in normalized coordinates.
+TRACK_PULL = 0.01
 #: Steps per waypoint before the whole solver takes over.
 TRACK_STEPS = 8
 #: A step (L∞, normalized coordinates) below which the waypoint's optimum is reached.
@@ -247,15 +237,7 @@ def _begin(pb, ts, start):
         ts.w[j] = 1.0 / (var.hi[j] - var.lo[j])
     for j in range(var.nx):
         ts.u[j] = ts.x[j] * ts.w[j]
-        ts.goal[j] = ts.u[j]
-    last = max(ts.last[0], 0.0)  # none before the path's first step
-    for k in range(var.nb):
-        s = math.sqrt(ts.u[2 * k] ** 2 + ts.u[2 * k + 1] ** 2)
-        if s > 0.0:
-            pull = last * min(TRACK_PULL * s / max(1.0 - s * s, 1e-6), TRACK_PULL_CAP)
-            shrink = max(s - pull, 0.0) / s
-            ts.goal[2 * k] *= shrink
-            ts.goal[2 * k + 1] *= shrink
+        ts.goal[j] = ts.u[j] / (1.0 + TRACK_PULL if j < 2 * var.nb else 1.0)
 
 
 @leaf_kernel
