@@ -14,8 +14,8 @@ meet the target but collide, the one of most clearance, the caller's start's inc
 cleared (``_core.clearing``: moved along the self-motion until every segment keeps the margin,
 the target kept; then polished by ``solve`` from there), once CLEAR_AFTER seeds' solutions
 have met the target or CLEAR_SHARE of the budget is spent, and again whenever a nearer miss
-comes, up to CLEAR_TRIES times per query (a seed that converges clear costs a few
-iterations, a clearing tens of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
+comes, up to CLEAR_TRIES times per query and only while no clear solution is found (a seed
+that converges clear costs a few iterations, a clearing tens of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
 whose every converged solution collides ends as "in collision" with the one of most clearance.
 """
 
@@ -180,7 +180,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
             elif not best_converged or clear.distance > best_clear.distance:
                 best, best_clear, best_converged, best_attempt = trial, clear, True, attempt
                 untried = True
-        if found is None and untried and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
+        if found is None and chosen is None and untried and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
             clearings, untried = clearings - 1, False
             found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
             used, restarts = used + steps, restarts + polish_restarts
