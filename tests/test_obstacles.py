@@ -356,16 +356,18 @@ def test_a_targets_file_among_obstacles_names_what_does_not_go_with_it(tmp_path,
     assert err.strip() == "fabrikc: 1 rows, 0 converged, in collision: 1"
 
 
-def test_the_nearest_miss_met_before_the_clearings_begin_is_cleared():
+@pytest.mark.parametrize("seeds", [256, 4])
+def test_the_nearest_miss_met_before_the_clearings_begin_is_cleared(seeds):
     # cr4 in the octahedron, full pose 31: the solution from the straight start collides (by 0.39 m)
     # and no seed's solution clears the scene within the budget; the nearest miss comes among the
-    # first few seeds, before the clearings begin, and clearing it is what meets the target clear
+    # first few seeds, before the clearings begin (with 4 seeds, the seeds run out before they
+    # would begin), and clearing it is what meets the target clear
     from benchmarks._reference import rotation_angles, tip_frames
 
     robot = fabrikc.load_robot(CRSOLVER / "robots" / "cr4.toml")
     scene = fabrikc.load_scene(CRSOLVER / "scenes" / "octahedron.toml")
     row = np.loadtxt(CRSOLVER / "cr4_octahedron.pose.csv", delimiter=",", skiprows=1)[31]
-    r = fabrikc.solve(robot, row[:3], orientation=row[3:7], obstacles=scene, tol=1e-5)
+    r = fabrikc.solve(robot, row[:3], orientation=row[3:7], obstacles=scene, tol=1e-5, seeds=seeds)
     assert r.converged, r.reason
     assert r.iterations <= 1000 and r.attempt is not None and r.attempt.start is not None
     assert sampled_clearance(robot, r.configuration, scene.obstacles) >= r.clearance.distance - 1e-12 >= -1e-12

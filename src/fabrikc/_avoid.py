@@ -13,8 +13,8 @@ a solution near itself, clear as it is. Among spheres, the nearest miss (of the 
 meet the target but collide, the one of most clearance, the caller's start's included) is
 cleared (``_core.clearing``: moved along the self-motion until every segment keeps the margin,
 the target kept; then polished by ``solve`` from there), once CLEAR_AFTER seeds' solutions
-have met the target or CLEAR_SHARE of the budget is spent, and again whenever a nearer miss
-comes, up to CLEAR_TRIES times per query and only while no clear solution is found (a seed
+have met the target or CLEAR_SHARE of the budget is spent (or when the seeds run out first),
+and again whenever a nearer miss comes, up to CLEAR_TRIES times per query and only while no clear solution is found (a seed
 that converges clear costs a few iterations, a clearing tens of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
 whose every converged solution collides ends as "in collision" with the one of most clearance.
 """
@@ -190,6 +190,11 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
             cost = _cost(prefer, found[0], found[1])
             if chosen is None or cost < chosen[0]:
                 chosen = (cost, *found)
+    if chosen is None and untried and clearings > 0 and seeds > 0 and used < budget:  # the seeds ran out before the clearings began
+        found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
+        used, restarts = used + steps, restarts + polish_restarts
+        if found is not None:
+            return ClearedResult(*found[:2], margin, used, restarts, found[2])
     if chosen is not None:
         return ClearedResult(chosen[1], chosen[2], margin, used, restarts, chosen[3])
     return ClearedResult(best, best_clear, margin, used, restarts, best_attempt)
