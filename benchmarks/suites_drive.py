@@ -194,15 +194,12 @@ def bench_path_spread(n_waypoints, seeds, report) -> dict[str, PathSpread]:
     for name, robot in _robots().items():
         ratios, jumps, ok, count = [], 0, 0, 0
         for seed in range(1, seeds + 1):
-            cfgs = smooth_path(robot, n_waypoints, 100, np.random.default_rng(seed))
-            P, Z = _tip_poses(robot, cfgs)
-            res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
-            own = float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())
-            ratios.append(float(res.step.max()) / own)
+            res, P, Z, ratio = _followed(robot, smooth_path(robot, n_waypoints, 100, np.random.default_rng(seed)))
+            ratios.append(ratio)
             jumps += bool(res.jump.any())
             ok += int(verified(robot, res.configurations, P, Z).sum())
             count += len(P)
-        slow = [_path_ratio(robot, smooth_path(robot, 3, 1000, np.random.default_rng(seed))) for seed in range(1, SLOW_PATHS + 1)]
+        slow = [_followed(robot, smooth_path(robot, 3, 1000, np.random.default_rng(seed)))[3] for seed in range(1, SLOW_PATHS + 1)]
         row = PathSpread(seeds, len(P), ok / count, sum(r <= 2.0 for r in ratios), jumps, ratios, slow, sum(r <= 2.0 for r in slow))
         out[name] = row
         report(f"path spread {name}: {row.within_goal}/{seeds} paths within 2x, {row.with_jumps} with a jump, success {row.success:.4f}; "
@@ -214,10 +211,9 @@ def bench_path_spread(n_waypoints, seeds, report) -> dict[str, PathSpread]:
 SLOW_PATHS = 4
 
 
-def _path_ratio(robot, cfgs) -> float:
-    """The largest step of ``solve_path`` along the poses of configurations ``cfgs`` (from the
-    first of them) over the path's own largest step."""
+def _followed(robot, cfgs):
+    """``solve_path`` along the poses of configurations ``cfgs`` (N, n, 3), from the first of
+    them: (its PathResult, the poses P, Z (N, 3) each, its largest step over the path's own)."""
     P, Z = _tip_poses(robot, cfgs)
     res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
-    return float(res.step.max()) / float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())
-
+    return res, P, Z, float(res.step.max()) / float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())

@@ -96,6 +96,12 @@ def test_a_scene_in_other_units_is_converted():
     assert in_cm.distance == pytest.approx(in_mm.distance, abs=1e-12)
 
 
+def test_a_scene_says_whether_the_compiled_clearance_covers_it():
+    spheres = (Sphere((0.0, 0.0, 50.0), 5.0), Sphere((10.0, 0.0, 50.0), 2.0))
+    assert Scene(spheres).only_spheres() and Scene(()).only_spheres()
+    assert not Scene(spheres + (HalfSpace((0.0, 0.0, -1.0), (0.0, 0.0, 1.0)),)).only_spheres()
+
+
 def test_the_scene_file_reads_every_type(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('units = "cm"\n'
@@ -363,6 +369,7 @@ def test_the_nearest_miss_met_before_the_clearings_begin_is_cleared(seeds):
     # first few seeds, before the clearings begin (with 4 seeds, the seeds run out before they
     # would begin), and clearing it is what meets the target clear
     from benchmarks._reference import rotation_angles, tip_frames
+    from fabrikc._orientation import rotation_rows
 
     robot = fabrikc.load_robot(CRSOLVER / "robots" / "cr4.toml")
     scene = fabrikc.load_scene(CRSOLVER / "scenes" / "octahedron.toml")
@@ -373,11 +380,7 @@ def test_the_nearest_miss_met_before_the_clearings_begin_is_cleared(seeds):
     assert sampled_clearance(robot, r.configuration, scene.obstacles) >= r.clearance.distance - 1e-12 >= -1e-12
     p, R = tip_frames(robot, r.configuration.as_array()[None])
     assert np.linalg.norm(p[0] - row[:3]) <= 1e-5
-    w, x, y, z = row[3:7] / np.linalg.norm(row[3:7])
-    target = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                       [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                       [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-    assert rotation_angles(R, target[None])[0] <= 1e-6
+    assert rotation_angles(R, rotation_rows(row[None, 3:7], 1))[0] <= 1e-6
     again = fabrikc.solve(robot, row[:3], orientation=row[3:7], initial=r.attempt.start, max_iter=r.attempt.max_iter, tol=1e-5)
     assert np.allclose(again.configuration.as_array(), r.configuration.as_array(), atol=1e-12)  # the attempt gives it again
 

@@ -14,9 +14,11 @@ meet the target but collide, the one of most clearance, the caller's start's inc
 cleared (``_core.clearing``: moved along the self-motion until every segment keeps the margin,
 the target kept; then polished by ``solve`` from there), once CLEAR_AFTER seeds' solutions
 have met the target or CLEAR_SHARE of the budget is spent (or when the seeds run out first),
-and again whenever a nearer miss comes, up to CLEAR_TRIES times per query and only while no clear solution is found (a seed
-that converges clear costs a few iterations, a clearing tens of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as iterations; a query
-whose every converged solution collides ends as "in collision" with the one of most clearance.
+and again whenever a nearer miss comes, up to CLEAR_TRIES times per query and only while no
+clear solution is found (a seed that converges clear costs a few iterations, a clearing tens
+of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as
+iterations; a query whose every converged solution collides ends as "in collision" with the
+one of most clearance.
 """
 
 from __future__ import annotations
@@ -161,7 +163,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     options.pop("initial", None)
     target = target_values(position, direction, options.get("orientation"), options["method"])  # as the first solve checked it
     opts = check_options(result.tol, 0, options["method"], result.tol)
-    clearings = CLEAR_TRIES if len(scene.spheres()[0]) == len(scene.obstacles) else 0
+    clearings = CLEAR_TRIES if scene.only_spheres() else 0
     met = 0  # the seeds' solutions that met the target
     best_converged = result.converged
     untried = best_converged and best_clear.distance < margin  # the nearest miss so far is not yet cleared
@@ -233,7 +235,7 @@ def _clearance_of(result: SolveResult, scene: Scene) -> Clearance:
     """The clearance of a solution's body to the scene (the robot's units): the compiled one,
     straight from the result's rows, for a scene of spheres (every solution of a search is
     checked: the Configuration and the general path cost more than the check itself)."""
-    if len(scene.spheres()[0]) == len(scene.obstacles) and scene.obstacles:
+    if scene.only_spheres() and scene.obstacles:
         return spheres_clearance(result._robot, output_configuration(result._out, result._robot.n_segments), scene)
     return clearance(result._robot, result.configuration, scene)
 
@@ -325,7 +327,7 @@ def _nearest_clear_seeds(robot: Robot, scene: Scene, target: tuple[tuple[float, 
     """Up to ``count`` bank configurations, nearest the target first (a full pose: by its position
     and direction, the roll left to the finish), whose bodies clear the scene. ``target``:
     ``_solver.target_values`` of the query (its direction not yet normalized)."""
-    spheres_only = len(scene.spheres()[0]) == len(scene.obstacles)
+    spheres_only = scene.only_spheres()
     if spheres_only:
         cfgs, ranking = _clear_bank(robot, scene, margin, count)
     else:

@@ -160,7 +160,7 @@ def clearance(robot: Robot, configuration: Configuration, scene: Scene | Sequenc
     spheres = scene.spheres()[0]
     if len(spheres):
         best = spheres_clearance(robot, configuration._rows, scene)
-    if len(spheres) == len(scene.obstacles):
+    if scene.only_spheres():
         return best  # spheres only: the search among obstacles asks this of every solution it finds
     tol = TOL * sum(seg.length_max for seg in robot.segments)
     others = [j for j, ob in enumerate(scene.obstacles) if not isinstance(ob, Sphere)]
@@ -189,7 +189,7 @@ def clearance_rows(robot: Robot, cfgs: np.ndarray, scene: Scene) -> np.ndarray:
     obstacle] (segment and obstacle -1, distance inf, for a scene without obstacles)."""
     out = np.empty((cfgs.shape[0], 4))
     spheres, packed = scene.spheres()
-    if len(spheres) == len(scene.obstacles) and len(spheres):
+    if scene.only_spheres() and len(spheres):
         arrays = arrays_of(robot)
         many_clearances(arrays.table, arrays.base, np.ascontiguousarray(cfgs), arrays.body, packed, out)
         out[:, 3] = spheres[out[:, 3].astype(np.int64)]

@@ -185,6 +185,11 @@ class Scene:
         """The spheres' indices in ``obstacles`` (m,) and rows [x, y, z, radius] (m, 4)."""
         return self._spheres
 
+    def only_spheres(self) -> bool:
+        """Whether every obstacle is a sphere (true of a scene without obstacles): the compiled
+        clearance then covers the whole scene."""
+        return len(self._spheres[0]) == len(self.obstacles)
+
     def __len__(self) -> int:
         return len(self.obstacles)
 
