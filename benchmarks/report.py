@@ -199,7 +199,7 @@ def _actuation(res: dict[str, Any]) -> list[str]:
 def _path(res: dict[str, Any]) -> list[str]:
     L = ["### Following a path (`fabrikc.solve_path`)\n",
          "Smooth paths through random configurations (bending vectors and lengths interpolated, about 1 % of their ranges apart), "
-         "from the path's first configuration, every waypoint from the previous solution in one compiled loop (the tracker: the nearest solution, bends pulled 1 % towards straight). Step: the change "
+         "from the path's first configuration, every waypoint from the previous solution in one compiled loop (the tracker: the nearest solution, bends pulled towards straight in proportion to the target's motion). Step: the change "
          "between consecutive solutions, L∞ in range-normalized bend-vector coordinates, against the path's own largest. Time: the "
          "loop's wall time per waypoint (median of 5 runs, the call's Python around it included), and each waypoint's own time "
          "inside the same compiled loop (a monotonic clock read around each waypoint's solve; the median of 5 runs of the path): "

@@ -82,7 +82,8 @@ def _bends(robot, cfg):
 def _stationarity(robot, before, after, p, z):
     """The tracker's problem checked separately, by the reference forward kinematics: from
     the configuration ``before`` to ``after``, min |u - u*|² over range-normalized bend
-    vectors u (u* = u_before / (1 + β)) with the tip on (p, z). Returns (the part of u - u*
+    vectors u (u* = u_before / (1 + β), β in proportion to the target's distance from the
+    pose at ``before``) with the tip on (p, z). Returns (the part of u - u*
     in the null space of the rows' Jacobian, which is zero at the optimum (no bend on its
     limit), the rows' largest error)."""
     m = robot.n_segments
@@ -98,7 +99,10 @@ def _stationarity(robot, before, after, p, z):
         return np.concatenate([tp[0] - p, 100.0 * np.array([tz[0] @ e1, tz[0] @ e2])])
 
     u = _bends(robot, after)
-    goal = _bends(robot, before) / (1.0 + fabrikc._core.tracking.TRACK_PULL)
+    tp, tz = tip_poses(robot, before[None])
+    motion = np.sqrt(np.sum((tp[0] - p) ** 2) + robot.reach**2 * ((tz[0] @ e1) ** 2 + (tz[0] @ e2) ** 2)) / robot.reach
+    tracking = fabrikc._core.tracking
+    goal = _bends(robot, before) / (1.0 + min(tracking.TRACK_PULL * motion, tracking.TRACK_PULL_CAP))
     jac = np.array([(rows(u + 1e-7 * np.eye(2 * m)[j]) - rows(u)) / 1e-7 for j in range(2 * m)]).T
     null = np.eye(2 * m) - np.linalg.pinv(jac) @ jac
     return np.abs(null @ (u - goal)).max(), np.abs(rows(u)).max()
@@ -118,6 +122,32 @@ def test_a_redundant_robot_moves_to_the_nearest_shape_pulled_straight(case1):
     for i in inside[:: len(inside) // 5]:
         off, err = _stationarity(case1, res.configurations[i - 1], res.configurations[i], P[i], Z[i])
         assert off <= 2e-4 and err <= 1e-3, i
+
+
+def test_a_target_that_holds_still_leaves_the_robot_as_it_is(case1):
+    """The pull towards straight is in proportion to the target's motion: a waypoint repeated
+    200 times moves nothing, a bent shape included (a pull per waypoint would straighten it)."""
+    cfgs, P, Z = smooth_path(case1, 2, 10, np.random.default_rng(5))
+    bent = cfgs[5]
+    assert bent[:, 0].max() > np.radians(30.0)
+    res = fabrikc.solve_path(case1, np.repeat(P[5:6], 200, axis=0), np.repeat(Z[5:6], 200, axis=0), initial=bent)
+    assert res.converged.all() and not res.jump.any()
+    assert res.step.max() <= 1e-9
+    assert fabrikc.step_sizes(case1, bent, res.configurations[-1]) <= 1e-9
+
+
+def test_a_slow_motion_is_followed_as_closely_as_a_fast_one():
+    """The same path sampled ten times finer is followed with steps ten times smaller: the
+    pull is per unit of the target's motion, not per waypoint (1 % per waypoint moved this
+    five-segment arm 4.8× the fine path's own largest step)."""
+    arm = fabrikc.Robot(tuple(fabrikc.Segment.continuum(length, 90.0) for length in (60.0, 50.0, 40.0, 30.0, 20.0)))
+    ratios = []
+    for steps in (100, 1000):
+        cfgs, P, Z = smooth_path(arm, 3, steps, np.random.default_rng(1))
+        res = fabrikc.solve_path(arm, P, Z, initial=cfgs[0])
+        assert res.converged.all() and not res.jump.any()
+        ratios.append(res.step.max() / fabrikc.step_sizes(arm, cfgs[:-1], cfgs[1:]).max())
+    assert ratios[1] <= 2.0 and ratios[1] <= 1.5 * ratios[0], ratios
 
 
 def test_the_tracker_keeps_the_limits():

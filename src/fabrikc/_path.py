@@ -101,10 +101,11 @@ def solve_path(
 ) -> PathResult:
     """Solve the waypoints of a path in order, each from the last converged solution before it.
 
-    With method ``"fabrikc"`` a waypoint goes to the nearest solution, its bends pulled 1 %
-    towards straight so that they keep away from their limits (``_core.tracking``: a few
-    Gauss–Newton steps that keep to the target), and to the whole solver from the same start
-    where that does not meet it; the other methods solve every waypoint by themselves.
+    With method ``"fabrikc"`` a waypoint goes to the nearest solution, its bends pulled
+    towards straight in proportion to the target's motion so that they keep away from their
+    limits (``_core.tracking``: a few Gauss–Newton steps that keep to the target; a waypoint
+    that repeats the last leaves the robot as it is), and to the whole solver from the same
+    start where that does not meet it; the other methods solve every waypoint by themselves.
 
     Args:
         robot: The robot.

@@ -1,6 +1,6 @@
 """Path tracking (beyond the paper): a waypoint solved from the last waypoint's solution by
 Gauss–Newton steps that keep to the target, towards the nearest solution, the bends pulled
-slightly towards straight.
+towards straight in proportion to the target's motion.
 
 A redundant robot meets a pose with a whole family of shapes; a control loop following a
 path should move along that family as little as it can. From the last solution u₀, in
@@ -9,12 +9,20 @@ lengths / their range), a waypoint solves
 
     min |u - u*|²  subject to  r(u) = 0 and the limits,   u* = u₀ with its bends b₀ / (1 + β),
 
-that is min |u - u₀|² + β|b|² up to a constant, β = TRACK_PULL. The nearest solution alone
-(β = 0) drifts onto the bending limits, where the self-motion runs out and the shape must
-then jump (on the benchmark's paths the nearest solution by scipy's SLSQP moved 3.6× the
-path's own largest step); the pull keeps the bends away from them. r are the target's
-rows: the tip position p - p*, and with a direction reach·(ẑ·e₁, ẑ·e₂) (e₁, e₂ ⟂ ẑ*),
-and with a full pose reach·ψ (the roll, ``target.roll_error``).
+that is min |u - u₀|² + β|b|² up to a constant. r are the target's rows: the tip position
+p - p*, and with a direction reach·(ẑ·e₁, ẑ·e₂) (e₁, e₂ ⟂ ẑ*), and with a full pose reach·ψ
+(the roll, ``target.roll_error``). The nearest solution alone (β = 0) drifts onto the bending
+limits, where the self-motion runs out and the shape must then jump (on the benchmark's
+paths the nearest solution by scipy's SLSQP moved 3.6× the path's own largest step); the
+pull keeps the bends away from them. It is proportional to how far the target has moved
+from the last solution's tip, the rows at the start:
+
+    β = min(TRACK_PULL · |r(u₀)| / reach, TRACK_PULL_CAP),
+
+so that a path is pulled as much per unit of its length however finely it is sampled (a
+fixed pull per waypoint outweighs a slow motion), and a target that holds still leaves the
+robot as it is. β is read from the start alone: no state is carried from waypoint to
+waypoint that could feed on itself.
 
 Each step is the equality-constrained least-squares step of the linearized rows (the
 Jacobian A by forward differences, ``varmodel``), with d = u* - u:
@@ -47,10 +55,12 @@ from .target import roll_error
 from .varmodel import FD_STEP, TipModel, Vars, pack_vars, tip_of, unpack_vars, variables
 from .vec3 import across, dot
 
-__all__ = ["TRACK_PULL", "TRACK_STEPS", "TRACK_REST", "TRACK_GUARD", "TRACK_GUARD_FLOOR", "TrackSpace", "track_space", "track"]
+__all__ = ["TRACK_PULL", "TRACK_PULL_CAP", "TRACK_STEPS", "TRACK_REST", "TRACK_GUARD", "TRACK_GUARD_FLOOR", "TrackSpace", "track_space", "track"]
 
-#: β: the pull of the bends towards straight, per waypoint, in normalized coordinates.
-TRACK_PULL = 0.01
+#: The pull of the bends towards straight per unit of the target's motion (its rows' norm
+#: over the reach): β = TRACK_PULL · |r(u₀)| / reach, at most TRACK_PULL_CAP.
+TRACK_PULL = 1.0
+TRACK_PULL_CAP = 0.05
 #: Steps per waypoint before the whole solver takes over.
 TRACK_STEPS = 8
 #: A step (L∞, normalized coordinates) below which the waypoint's optimum is reached.
@@ -226,7 +236,7 @@ def _step(ts, lim, tt):
 
 @leaf_kernel
 def _begin(pb, ts, start):
-    """x and the weights w from the start (n, 3); u* into ts.goal."""
+    """x, u and the weights w from the start (n, 3)."""
     var = ts.var
     params_from_cfg(pb.table, pb.topo, pb.lim, start, ts.ch)
     pack_vars(var, ts.ch, ts.x)
@@ -237,7 +247,15 @@ def _begin(pb, ts, start):
         ts.w[j] = 1.0 / (var.hi[j] - var.lo[j])
     for j in range(var.nx):
         ts.u[j] = ts.x[j] * ts.w[j]
-        ts.goal[j] = ts.u[j] / (1.0 + TRACK_PULL if j < 2 * var.nb else 1.0)
+
+
+@leaf_kernel
+def _goal(ts, merit):
+    """u* into ts.goal: u₀ with its bends pulled by β (the module's docstring) for rows of norm ``merit`` at u₀."""
+    var = ts.var
+    pull = min(TRACK_PULL * merit / var.scale, TRACK_PULL_CAP)
+    for j in range(var.nx):
+        ts.goal[j] = ts.u[j] / (1.0 + pull if j < 2 * var.nb else 1.0)
 
 
 @leaf_kernel
@@ -257,6 +275,7 @@ def track(pb, ts, start):
     model = TipModel(var, pb.base, (0.0, 0.0, 1.0), ts.ch.L, ts.ch.S, ts.R)
     _rows(model, tt, ts.x, ts.r)
     merit = _norm(ts.r, tt.rows)
+    _goal(ts, merit)
     measure = True
     for it in range(TRACK_STEPS):
         if measure:
