@@ -96,7 +96,7 @@ def _stationarity(robot, before, after, p, z):
     def rows(u):
         a, b = u[:m] * tmax, u[m:] * tmax
         tp, tz = tip_poses(robot, np.stack([np.hypot(a, b), np.arctan2(b, a), lengths], 1)[None])
-        return np.concatenate([tp[0] - p, 100.0 * np.array([tz[0] @ e1, tz[0] @ e2])])
+        return np.concatenate([tp[0] - p, robot.reach * np.array([tz[0] @ e1, tz[0] @ e2])])
 
     u = _bends(robot, after)
     tp, tz = tip_poses(robot, before[None])
@@ -138,8 +138,8 @@ def test_a_target_that_holds_still_leaves_the_robot_as_it_is(case1):
 
 def test_a_slow_motion_is_followed_as_closely_as_a_fast_one():
     """The same path sampled ten times finer is followed with steps ten times smaller: the
-    pull is per unit of the target's motion, not per waypoint (1 % per waypoint moved this
-    five-segment arm 4.8× the fine path's own largest step)."""
+    pull is per unit of the target's motion, not per waypoint: a fixed pull per waypoint
+    would outweigh this five-segment arm's slow motion."""
     arm = fabrikc.Robot(tuple(fabrikc.Segment.continuum(length, 90.0) for length in (60.0, 50.0, 40.0, 30.0, 20.0)))
     ratios = []
     for steps in (100, 1000):

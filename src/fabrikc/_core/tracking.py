@@ -58,8 +58,11 @@ from .vec3 import across, dot
 __all__ = ["TRACK_PULL", "TRACK_PULL_CAP", "TRACK_STEPS", "TRACK_REST", "TRACK_GUARD", "TRACK_GUARD_FLOOR", "TrackSpace", "track_space", "track"]
 
 #: The pull of the bends towards straight per unit of the target's motion (its rows' norm
-#: over the reach): β = TRACK_PULL · |r(u₀)| / reach, at most TRACK_PULL_CAP.
+#: over the reach): β = TRACK_PULL · |r(u₀)| / reach. The gain is the one that kept the step
+#: goal on the most paths held out from the benchmark's (BENCHMARKS.md, issue notes).
 TRACK_PULL = 1.0
+#: The most β: a waypoint far from the last solution (a first one far from ``initial``, a
+#: target that jumps) is pulled no harder than a path's fast waypoints are.
 TRACK_PULL_CAP = 0.05
 #: Steps per waypoint before the whole solver takes over.
 TRACK_STEPS = 8
@@ -251,7 +254,8 @@ def _begin(pb, ts, start):
 
 @leaf_kernel
 def _goal(ts, merit):
-    """u* into ts.goal: u₀ with its bends pulled by β (the module's docstring) for rows of norm ``merit`` at u₀."""
+    """u* into ts.goal: u₀ with its bends pulled by β (the module's docstring) for rows of norm
+    ``merit`` at u₀ (robot units, as the reach ts.var.scale)."""
     var = ts.var
     pull = min(TRACK_PULL * merit / var.scale, TRACK_PULL_CAP)
     for j in range(var.nx):
