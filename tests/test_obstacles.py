@@ -385,6 +385,27 @@ def test_the_nearest_miss_met_before_the_clearings_begin_is_cleared(seeds):
     assert np.allclose(again.configuration.as_array(), r.configuration.as_array(), atol=1e-12)  # the attempt gives it again
 
 
+def test_a_full_pose_whose_first_solution_just_collides_is_cleared_before_any_seed():
+    # cr4 in the octahedron, full pose 8: the solution from the straight start collides by 1 % of
+    # the reach; clearing it meets the pose clear at once, where the seeds took five restarts
+    from benchmarks._reference import rotation_angles, tip_frames
+    from fabrikc._avoid import EARLY_CLEAR
+    from fabrikc._orientation import rotation_rows
+
+    robot = fabrikc.load_robot(CRSOLVER / "robots" / "cr4.toml")
+    scene = fabrikc.load_scene(CRSOLVER / "scenes" / "octahedron.toml")
+    row = np.loadtxt(CRSOLVER / "cr4_octahedron.pose.csv", delimiter=",", skiprows=1)[8]
+    first = fabrikc.solve(robot, row[:3], orientation=row[3:7], tol=1e-5, max_iter=250)
+    depth = sampled_clearance(robot, first.configuration, scene.obstacles)
+    assert first.converged and -EARLY_CLEAR * robot.reach <= depth < 0.0
+    r = fabrikc.solve(robot, row[:3], orientation=row[3:7], obstacles=scene, tol=1e-5)
+    assert r.converged and r.restarts == 0, (r.reason, r.restarts)
+    assert sampled_clearance(robot, r.configuration, scene.obstacles) >= r.clearance.distance - 1e-12 >= -1e-12
+    p, R = tip_frames(robot, r.configuration.as_array()[None])
+    assert np.linalg.norm(p[0] - row[:3]) <= 1e-5
+    assert rotation_angles(R, rotation_rows(row[None, 3:7], 1))[0] <= 1e-6
+
+
 def test_the_seed_bank_grows_in_clutter_until_enough_seeds_clear_it():
     from fabrikc._avoid import BANK, _nearest_clear_seeds
     from fabrikc._solver import target_values

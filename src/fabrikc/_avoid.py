@@ -9,10 +9,13 @@ MAX_BLOCKS times that until ``seeds`` of them clear the scene): the ``seeds`` wh
 nearest the target, the target's direction counted too, and whose bodies clear the scene. The
 solve from the caller's start may use FIRST_SHARE of ``max_iter`` when seeds follow it. A
 start bent and near the target goes straight to the finish (``solve``'s rule), so it lands on
-a solution near itself, clear as it is. Among spheres, the nearest miss (of the solutions that
-meet the target but collide, the one of most clearance, the caller's start's included) is
-cleared (``_core.clearing``: moved along the self-motion until every segment keeps the margin,
-the target kept; then polished by ``solve`` from there), once CLEAR_AFTER seeds' solutions
+a solution near itself, clear as it is. Among spheres, a full pose whose solution from the
+caller's start misses the margin by at most EARLY_CLEAR of the reach is cleared at once, before
+any seed (near the start, and cheaper there than the seeds: a full pose's seed costs twice a
+direction's). The nearest miss (of the solutions that meet the target but collide, the one of
+most clearance, the caller's start's included) is cleared (``_core.clearing``: moved along the
+self-motion until every segment keeps the margin, the target kept; then polished by ``solve``
+from there), once CLEAR_AFTER seeds' solutions
 have met the target or CLEAR_SHARE of the budget is spent (or when the seeds run out first),
 and again whenever a nearer miss comes, up to CLEAR_TRIES times per query and only while no
 clear solution is found (a seed that converges clear costs a few iterations, a clearing tens
@@ -34,7 +37,7 @@ from ._clearance import Clearance, clearance, clearance_rows, spheres_clearance
 from ._compiled import arrays_of
 from ._core.clearing import clear_configuration
 from ._core.entry import forward_tips
-from ._core.layout import Info, output_configuration, pack_clear_params
+from ._core.layout import Info, TargetKind, output_configuration, pack_clear_params
 from ._errors import InputError
 from ._options import PREFER, Prefer, check_options
 from ._orientation import row_target
@@ -65,6 +68,9 @@ CLEAR_TRIES = 4
 CLEAR_AFTER = 8
 #: ... or once the search has used this share of ``max_iter``.
 CLEAR_SHARE = 0.1
+#: A first solution of a full pose that misses the margin by at most this share of the reach
+#: is cleared at once, before any seed (0: never).
+EARLY_CLEAR = 0.05
 #: Bound on the steps of one clearing.
 CLEAR_STEPS = 60
 #: A clearing aims at the margin plus this share of the reach, so that the polish after it
@@ -167,6 +173,14 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     met = 0  # the seeds' solutions that met the target
     best_converged = result.converged
     untried = best_converged and best_clear.distance < margin  # the nearest miss so far is not yet cleared
+    if target[1] == TargetKind.POSE.value and untried and clearings > 0 and seeds > 0 and best_clear.distance >= margin - EARLY_CLEAR * robot.reach:
+        clearings, untried = clearings - 1, False
+        early, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
+        used, restarts = used + steps, restarts + polish_restarts
+        if early is not None:
+            if prefer == "start":
+                return ClearedResult(*early[:2], margin, used, restarts, early[2])
+            chosen = (_cost(prefer, early[0], early[1]), *early)
     for start in _nearest_clear_seeds(robot, scene, target, margin, seeds):
         if used >= budget:
             break
