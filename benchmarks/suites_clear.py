@@ -88,7 +88,26 @@ def _built_bank(robot: fabrikc.Robot, scene: fabrikc.Scene) -> float:
 
     t0 = time.perf_counter()
     _clear_bank(robot, scene, 0.0, DEFAULT_SEEDS)
-    return 1e3 * (time.perf_counter() - t0)
+    ms = 1e3 * (time.perf_counter() - t0)
+    _load_clearing(robot, scene)
+    return ms
+
+
+def _load_clearing(robot: fabrikc.Robot, scene: fabrikc.Scene) -> None:
+    """Load the clearing kernel from numba's cache (about 20 ms, once per process) before a
+    timed loop, by one step of clearing the straight shape towards its own tip: the warm-up
+    query may not clear anything, and the load would otherwise land on the loop's first query
+    that does."""
+    from fabrikc._compiled import arrays_of
+    from fabrikc._core.clearing import clear_configuration
+    from fabrikc._core.layout import TargetKind, pack_clear_params
+
+    arrays = arrays_of(robot)
+    straight = robot.straight().as_array()
+    tip = fabrikc.forward(robot, straight).frames[-1]
+    values = np.concatenate([tip[:3, 3], tip[:3, 2], tip[:3, 0]])
+    params = pack_clear_params(TargetKind.POSE.value, 0.0, 0.0, 1e-5, 1)
+    clear_configuration(arrays.blob, straight, values, params, scene.spheres()[1], arrays.body, np.empty_like(straight))
 
 
 def bench_obstacles(count: int, report) -> list[SceneRow]:
