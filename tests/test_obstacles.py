@@ -389,17 +389,18 @@ def test_a_full_pose_whose_first_solution_just_collides_is_cleared_before_any_se
     # cr4 in the octahedron, full pose 8: the solution from the straight start collides by 1 % of
     # the reach; clearing it meets the pose clear at once, where the seeds took five restarts
     from benchmarks._reference import rotation_angles, tip_frames
-    from fabrikc._avoid import EARLY_CLEAR
+    from fabrikc._avoid import EARLY_CLEAR, FIRST_SHARE
     from fabrikc._orientation import rotation_rows
 
     robot = fabrikc.load_robot(CRSOLVER / "robots" / "cr4.toml")
     scene = fabrikc.load_scene(CRSOLVER / "scenes" / "octahedron.toml")
     row = np.loadtxt(CRSOLVER / "cr4_octahedron.pose.csv", delimiter=",", skiprows=1)[8]
-    first = fabrikc.solve(robot, row[:3], orientation=row[3:7], tol=1e-5, max_iter=250)
+    first = fabrikc.solve(robot, row[:3], orientation=row[3:7], tol=1e-5, max_iter=int(FIRST_SHARE * fabrikc.DEFAULT_MAX_ITER))
     depth = sampled_clearance(robot, first.configuration, scene.obstacles)
     assert first.converged and -EARLY_CLEAR * robot.reach <= depth < 0.0
     r = fabrikc.solve(robot, row[:3], orientation=row[3:7], obstacles=scene, tol=1e-5)
     assert r.converged and r.restarts == 0, (r.reason, r.restarts)
+    assert r.iterations <= fabrikc.DEFAULT_MAX_ITER and r.attempt is not None and r.attempt.start is not None
     assert sampled_clearance(robot, r.configuration, scene.obstacles) >= r.clearance.distance - 1e-12 >= -1e-12
     p, R = tip_frames(robot, r.configuration.as_array()[None])
     assert np.linalg.norm(p[0] - row[:3]) <= 1e-5

@@ -15,9 +15,8 @@ any seed (near the start, and cheaper there than the seeds: a full pose's seed c
 direction's). The nearest miss (of the solutions that meet the target but collide, the one of
 most clearance, the caller's start's included) is cleared (``_core.clearing``: moved along the
 self-motion until every segment keeps the margin, the target kept; then polished by ``solve``
-from there), once CLEAR_AFTER seeds' solutions
-have met the target or CLEAR_SHARE of the budget is spent (or when the seeds run out first),
-and again whenever a nearer miss comes, up to CLEAR_TRIES times per query and only while no
+from there), once CLEAR_AFTER seeds' solutions have met the target or CLEAR_SHARE of the budget
+is spent (or when the seeds run out first), and again whenever a nearer miss comes, up to CLEAR_TRIES times per query and only while no
 clear solution is found (a seed that converges clear costs a few iterations, a clearing tens
 of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as
 iterations; a query whose every converged solution collides ends as "in collision" with the
@@ -69,7 +68,8 @@ CLEAR_AFTER = 8
 #: ... or once the search has used this share of ``max_iter``.
 CLEAR_SHARE = 0.1
 #: A first solution of a full pose that misses the margin by at most this share of the reach
-#: is cleared at once, before any seed (0: never).
+#: is cleared at once, before any seed (0: never): shallow misses are mostly cleared, deeper
+#: ones mostly fail and the seeds do better there.
 EARLY_CLEAR = 0.05
 #: Bound on the steps of one clearing.
 CLEAR_STEPS = 60
@@ -173,7 +173,8 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     met = 0  # the seeds' solutions that met the target
     best_converged = result.converged
     untried = best_converged and best_clear.distance < margin  # the nearest miss so far is not yet cleared
-    if target[1] == TargetKind.POSE.value and untried and clearings > 0 and seeds > 0 and best_clear.distance >= margin - EARLY_CLEAR * robot.reach:
+    shallow = best_clear.distance >= margin - EARLY_CLEAR * robot.reach
+    if target[1] == TargetKind.POSE.value and untried and shallow and clearings > 0 and seeds > 0 and used < budget:
         clearings, untried = clearings - 1, False
         early, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
         used, restarts = used + steps, restarts + polish_restarts
