@@ -25,6 +25,7 @@ one of most clearance.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -173,40 +174,31 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     met = 0  # the seeds' solutions that met the target
     best_converged = result.converged
     untried = best_converged and best_clear.distance < margin  # the nearest miss so far is not yet cleared
-    shallow = best_clear.distance >= margin - EARLY_CLEAR * robot.reach
-    if target[1] == TargetKind.POSE.value and untried and shallow and clearings > 0 and seeds > 0 and used < budget:
-        clearings, untried = clearings - 1, False
-        early, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
-        used, restarts = used + steps, restarts + polish_restarts
-        if early is not None:
-            if prefer == "start":
-                return ClearedResult(*early[:2], margin, used, restarts, early[2])
-            chosen = (_cost(prefer, early[0], early[1]), *early)
-    for start in _nearest_clear_seeds(robot, scene, target, margin, seeds):
+    early = seeds > 0 and target[1] == TargetKind.POSE.value and best_clear.distance >= margin - EARLY_CLEAR * robot.reach
+    for start in itertools.chain([None] if early else [], _nearest_clear_seeds(robot, scene, target, margin, seeds)):
         if used >= budget:
             break
-        attempt = Attempt(start, min(budget - used, SEED_MAX_ITER))
-        trial = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), bool(options.get("history")))
-        used, restarts = used + trial.iterations, restarts + trial.restarts + 1
         found: tuple[SolveResult, Clearance, Attempt] | None = None  # a clear solution
-        if trial.converged:
-            clear = _clearance_of(trial, scene)
-            met += 1
-            if clear.distance >= margin:
-                found = (trial, clear, attempt)
-            elif not best_converged or clear.distance > best_clear.distance:
-                best, best_clear, best_converged, best_attempt = trial, clear, True, attempt
-                untried = True
-        if found is None and chosen is None and untried and clearings > 0 and (met > CLEAR_AFTER or used >= CLEAR_SHARE * budget) and used < budget:
+        if start is not None:  # a seed (None: the first solution's early clearing alone)
+            attempt = Attempt(start, min(budget - used, SEED_MAX_ITER))
+            trial = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), bool(options.get("history")))
+            used, restarts = used + trial.iterations, restarts + trial.restarts + 1
+            if trial.converged:
+                clear = _clearance_of(trial, scene)
+                met += 1
+                if clear.distance >= margin:
+                    found = (trial, clear, attempt)
+                elif not best_converged or clear.distance > best_clear.distance:
+                    best, best_clear, best_converged, best_attempt = trial, clear, True, attempt
+                    untried = True
+        due = start is None or met > CLEAR_AFTER or used >= CLEAR_SHARE * budget
+        if found is None and chosen is None and untried and clearings > 0 and due and used < budget:
             clearings, untried = clearings - 1, False
             found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
             used, restarts = used + steps, restarts + polish_restarts
-        if found is not None:
-            if prefer == "start":
-                return ClearedResult(*found[:2], margin, used, restarts, found[2])
-            cost = _cost(prefer, found[0], found[1])
-            if chosen is None or cost < chosen[0]:
-                chosen = (cost, *found)
+        if found is not None and prefer == "start":
+            return ClearedResult(*found[:2], margin, used, restarts, found[2])
+        chosen = _preferred(prefer, chosen, found)
     if chosen is None and untried and clearings > 0 and seeds > 0 and used < budget:  # the seeds ran out before the clearings began
         found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
         used, restarts = used + steps, restarts + polish_restarts
@@ -260,6 +252,16 @@ def checked_margin(margin: Any) -> float:
     if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not math.isfinite(margin):
         raise InputError(f"margin must be a finite number, got {margin!r}", location="margin")
     return float(margin)
+
+
+def _preferred(prefer: Prefer, chosen: tuple[float, SolveResult, Clearance, Attempt] | None,
+               found: tuple[SolveResult, Clearance, Attempt] | None) -> tuple[float, SolveResult, Clearance, Attempt] | None:
+    """The clear solution chosen so far or the one just found (None: none), whichever the
+    preference ranks first, as (its cost, the solution, its clearance, its attempt)."""
+    if found is None:
+        return chosen
+    cost = _cost(prefer, found[0], found[1])
+    return (cost, *found) if chosen is None or cost < chosen[0] else chosen
 
 
 def _cost(prefer: Prefer, result: SolveResult, clear: Clearance) -> float:
