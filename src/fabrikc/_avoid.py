@@ -1,26 +1,26 @@
 """Solving among obstacles: a solution counts only if the whole body clears the scene.
 
 A step toward obstacle-aware FABRIKc: the reaching phases and the finish do not yet see the
-obstacles. What knows about them is the acceptance, the restarts and the clearing. The solve from the
-caller's start is accepted if its body clears the scene by ``margin``. Otherwise the solver
-restarts from the robot's seed bank (``BANK`` random configurations inside the limits, the
-same for every call, with their tip poses, built once per robot; among spheres grown to up to
+obstacles. What knows about them is the acceptance, the restarts and the clearing. The solve from
+the caller's start is accepted if its body clears the scene by ``margin``. Otherwise the solver
+restarts from the robot's seed bank (``BANK`` random configurations inside the limits, the same
+for every call, with their tip poses, built once per robot; among spheres grown to up to
 MAX_BLOCKS times that until ``seeds`` of them clear the scene): the ``seeds`` whose tips lie
 nearest the target, the target's direction counted too, and whose bodies clear the scene. The
-solve from the caller's start may use FIRST_SHARE of ``max_iter`` when seeds follow it. A
-start bent and near the target goes straight to the finish (``solve``'s rule), so it lands on
-a solution near itself, clear as it is. Among spheres, a full pose whose solution from the
-caller's start misses the margin by at most EARLY_CLEAR of the reach is cleared at once, before
-any seed (near the start, and cheaper there than the seeds: a full pose's seed costs twice a
-direction's). The nearest miss (of the solutions that meet the target but collide, the one of
-most clearance, the caller's start's included) is cleared (``_core.clearing``: moved along the
-self-motion until every segment keeps the margin, the target kept; then polished by ``solve``
-from there), once CLEAR_AFTER seeds' solutions have met the target or CLEAR_SHARE of the budget
-is spent (or when the seeds run out first), and again whenever a nearer miss comes, up to CLEAR_TRIES times per query and only while no
-clear solution is found (a seed that converges clear costs a few iterations, a clearing tens
-of µs a step). All within the one ``max_iter`` budget, a clearing's steps counted as
-iterations; a query whose every converged solution collides ends as "in collision" with the
-one of most clearance.
+solve from the caller's start may use FIRST_SHARE of ``max_iter`` when seeds follow it. A start
+bent and near the target goes straight to the finish (``solve``'s rule), so it lands on a solution
+near itself, clear as it is. Among spheres, a full pose whose solution from the caller's start
+misses the margin by at most EARLY_CLEAR of the reach is cleared at once, before any seed (near
+the start, and cheaper there than the seeds: a full pose's seed costs twice a direction's). The
+nearest miss (of the solutions that meet the target but collide, the one of most clearance, the
+caller's start's included) is cleared (``_core.clearing``: moved along the self-motion until every
+segment keeps the margin, the target kept; then polished by ``solve`` from there), once
+CLEAR_AFTER seeds' solutions have met the target or CLEAR_SHARE of the budget is spent (or when
+the seeds run out first), and again whenever a nearer miss comes, up to CLEAR_TRIES times per
+query and only while no clear solution is found (a seed that converges clear costs a few
+iterations, a clearing tens of µs a step). All within the one ``max_iter`` budget, a clearing's
+steps counted as iterations; a query whose every converged solution collides ends as "in
+collision" with the one of most clearance.
 """
 
 from __future__ import annotations
@@ -47,8 +47,6 @@ from ._sampling import random_configurations
 from ._scene import Obstacle, Scene, as_scene
 
 __all__ = ["Attempt", "ClearedResult", "solve_among", "checked_margin", "DEFAULT_SEEDS", "Prefer", "PREFER"]
-
-#: How a solve among obstacles chooses among the clear solutions it finds.
 
 #: Restarts tried after the caller's start when its solution collides.
 DEFAULT_SEEDS = 256
@@ -256,8 +254,7 @@ def checked_margin(margin: Any) -> float:
 
 def _preferred(prefer: Prefer, chosen: tuple[float, SolveResult, Clearance, Attempt] | None,
                found: tuple[SolveResult, Clearance, Attempt] | None) -> tuple[float, SolveResult, Clearance, Attempt] | None:
-    """The clear solution chosen so far or the one just found (None: none), whichever the
-    preference ranks first, as (its cost, the solution, its clearance, its attempt)."""
+    """Of the clear solution chosen so far and the one found (or None), the preferred, with its cost first."""
     if found is None:
         return chosen
     cost = _cost(prefer, found[0], found[1])
