@@ -173,11 +173,13 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     best_converged = result.converged
     untried = best_converged and best_clear.distance < margin  # the nearest miss so far is not yet cleared
     early = seeds > 0 and target[1] == TargetKind.POSE.value and best_clear.distance >= margin - EARLY_CLEAR * robot.reach
-    for start in itertools.chain([None] if early else [], _nearest_clear_seeds(robot, scene, target, margin, seeds)):
+    before: list[None] = [None] if early else []  # a round of clearing alone before the seeds (the first solution's)
+    after: list[None] = [None] if seeds > 0 else []  # and after them: the nearest miss, if they ran out before the clearings began
+    for start in itertools.chain(before, _nearest_clear_seeds(robot, scene, target, margin, seeds), after):
         if used >= budget:
             break
         found: tuple[SolveResult, Clearance, Attempt] | None = None  # a clear solution
-        if start is not None:  # a seed (None: the first solution's early clearing alone)
+        if start is not None:  # a seed (None: a round of clearing alone, the first or the last)
             attempt = Attempt(start, min(budget - used, SEED_MAX_ITER))
             trial = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), bool(options.get("history")))
             used, restarts = used + trial.iterations, restarts + trial.restarts + 1
@@ -197,11 +199,6 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         if found is not None and prefer == "start":
             return ClearedResult(*found[:2], margin, used, restarts, found[2])
         chosen = _preferred(prefer, chosen, found)
-    if chosen is None and untried and clearings > 0 and seeds > 0 and used < budget:  # the seeds ran out before the clearings began
-        found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
-        used, restarts = used + steps, restarts + polish_restarts
-        if found is not None:
-            return ClearedResult(*found[:2], margin, used, restarts, found[2])
     if chosen is not None:
         return ClearedResult(chosen[1], chosen[2], margin, used, restarts, chosen[3])
     return ClearedResult(best, best_clear, margin, used, restarts, best_attempt)
