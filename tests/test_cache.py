@@ -53,3 +53,21 @@ def test_an_edit_to_any_core_module_recompiles_and_only_a_compile_says_so(tmp_pa
         handle.write("\n# an edit\n")
     edited, notice = _run(pkg)
     assert edited == first and len(notice) == 1
+
+
+def test_an_internal_kernel_is_kept_as_ir_for_its_callers_and_only_they_become_machine_code():
+    assert _jit.LINK_ONLY, "this numba lacks the library hooks that keep internal kernels as IR only"
+
+    @_jit.leaf_kernel
+    def twice(x):
+        return 2.0 * x
+
+    @_jit.njit(error_model="numpy")
+    def caller(x):
+        return twice(x) + 1.0
+
+    assert caller(3.0) == 7.0  # twice's IR was linked into caller's module and runs there
+    ((_, inner),) = twice.overloads.items()
+    ((_, outer),) = caller.overloads.items()
+    assert isinstance(inner.library, _jit.LinkOnlyLibrary) and inner.library.get_pointer_to_function("anything") == 0
+    assert not isinstance(outer.library, _jit.LinkOnlyLibrary)

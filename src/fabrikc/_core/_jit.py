@@ -10,7 +10,10 @@ carries no zero check; each division in the core is guarded by its own small-val
   taken from a NamedTuple (a reaching iteration 2.5 µs instead of 0.7 µs);
 - :func:`inlined_kernel`: a short step or builder, inlined into its callers by numba.
 
-Only entries are cached: the machine code of what they call is inside theirs. numba
+Only entries are machine code, and only entries are cached: numba links the LLVM IR of every
+kernel an entry calls into the entry's own module and optimizes it there, so an internal
+kernel's module is kept as IR for linking (:class:`LinkOnlyLibrary`) instead of being
+optimized and turned into machine code of its own that nothing would call. numba
 keys a cached kernel on its own source file only, so an entry whose callee in another
 module changed would load stale machine code; the locator below gives every kernel of
 ``fabrikc._core`` one source stamp, a hash of all the core's ``.py`` files, so that an
@@ -29,8 +32,10 @@ from typing import Any, TypeVar
 
 from numba import njit as _numba_njit
 from numba.core import caching, event
+from numba.core.codegen import JITCodeLibrary
+from numba.core.compiler import Compiler
 
-__all__ = ["entry_kernel", "kernel", "leaf_kernel", "inlined_kernel", "parallel_kernel", "CORE_DIR", "core_source_hash", "compile_notice", "COMPILE_GC_THRESHOLDS"]
+__all__ = ["entry_kernel", "kernel", "leaf_kernel", "inlined_kernel", "parallel_kernel", "CORE_DIR", "core_source_hash", "compile_notice", "COMPILE_GC_THRESHOLDS", "LinkOnlyLibrary", "LINK_ONLY"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -97,10 +102,68 @@ for _cls in (CoreUserWideLocator, CoreInTreeLocator):
         _CacheImpl._locator_classes.insert(0, _cls)
 
 
+class _EnvlessCodegen:
+    """numba's code generator, except that it writes no environment pointer into machine code
+    that a :class:`LinkOnlyLibrary` never makes (an internal kernel's environment is unused:
+    the core raises nothing and makes no Python objects, and a cached entry restores its own only)."""
+
+    def __init__(self, codegen: Any) -> None:
+        self._codegen = codegen
+
+    def set_env(self, env_name: str, env: Any) -> None:
+        pass
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._codegen, name)
+
+
+class LinkOnlyLibrary(JITCodeLibrary):
+    """An internal kernel's code, kept as LLVM IR only for linking into its callers.
+
+    numba would optimize the module of every compiled function, with all the modules of its
+    callees linked in, and turn it into machine code. An internal kernel's machine code is
+    never called, and its callers optimize its IR again inside their own modules, so both
+    steps are skipped here: each entry's module is optimized once, whole (the functions of
+    each module still get numba's function-level passes when they are added). The entry's
+    machine code is then as fast, and its answers are the same bit for bit (BENCHMARKS.md).
+    """
+
+    def _optimize_final_module(self) -> None:
+        pass
+
+    def _finalize_final_module(self) -> None:
+        self._finalize_dynamic_globals()
+        self._finalized = True
+
+    def get_pointer_to_function(self, name: str) -> int:
+        self._ensure_finalized()
+        return 0
+
+    @property
+    def codegen(self) -> Any:
+        return _EnvlessCodegen(self._codegen)
+
+
+#: Whether this numba has the library hooks that :class:`LinkOnlyLibrary` overrides; without
+#: them internal kernels are compiled as numba does by default (the same code, compiled slower).
+LINK_ONLY = all(callable(getattr(JITCodeLibrary, name, None)) for name in ("_optimize_final_module", "_finalize_final_module", "_finalize_dynamic_globals"))
+
+
+class _InternalCompiler(Compiler):
+    """numba's compiler, keeping the kernel's code in a :class:`LinkOnlyLibrary`."""
+
+    def compile_extra(self, func: Any) -> Any:
+        if self.state.library is None:
+            self.state.library = LinkOnlyLibrary(self.state.targetctx.codegen(), func.__qualname__)
+        return super().compile_extra(func)
+
+
 #: Kernels called only from other kernels: no CPython or C wrapper (generating the wrapper of a
-#: kernel that takes NamedTuples of arrays costs more compile time than the kernel itself) and no
-#: cache of their own (the entry's cached machine code holds theirs).
+#: kernel that takes NamedTuples of arrays costs more compile time than the kernel itself), no
+#: cache of their own (the entry's cached machine code holds theirs) and no machine code.
 _INTERNAL: dict[str, Any] = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+if LINK_ONLY:
+    _INTERNAL["pipeline_class"] = _InternalCompiler
 
 
 def entry_kernel(func: F) -> F:
@@ -122,10 +185,8 @@ def leaf_kernel(func: F) -> F:
 def inlined_kernel(func: F) -> F:
     """A kernel inlined into its callers by numba, taking on their runtime setting.
 
-    For steps called from one place and for builders: every compiled function re-optimizes
-    the machine code of all the functions it calls (numba links them in), so each level of
-    calls costs compile time; and views built inside the allocating caller cost no
-    reference counts across a call. Not for large bodies: numba copies an inlined body once
+    For steps called from one place and for builders: views built inside the allocating
+    caller cost no reference counts across a call. Not for large bodies: numba copies an inlined body once
     per block of it, each copy with all of its variables, so the time grows with blocks ×
     variables (the finish's loop of 99 blocks and 1130 variables took 1.3 s to inline).
     """
