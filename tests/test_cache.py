@@ -8,7 +8,7 @@ import shutil
 import subprocess
 import sys
 
-from fabrikc._core import _jit, entry, geometry
+from fabrikc._core import _jit, entry, geometry, rows
 
 from .conftest import ROOT
 
@@ -32,7 +32,7 @@ def _run(pkg):
 
 
 def test_every_entry_is_cached_under_the_hash_of_all_core_sources():
-    for kernel in (*entry.SOLVE_PACKED, entry.trace_one, entry.solve_many, entry.snapshot_configurations, geometry.forward_frames):
+    for kernel in (*entry.SOLVE_PACKED, entry.trace_one, rows.solve_range, rows.solve_many, rows.solve_chain, entry.snapshot_configurations, geometry.forward_frames):
         locator = kernel._cache._impl.locator
         assert isinstance(locator, (_jit.CoreInTreeLocator, _jit.CoreUserWideLocator)), kernel
         assert locator.get_source_stamp() == _jit.core_source_hash()

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
-from ._core.entry import solve_many
+from ._core.rows import solve_rows
 from ._core.layout import DIRECTION_TOL, N_INFO, TARGET_WIDTH, Info, TargetKind, pack_params
 from ._errors import InputError
 from ._model import Robot
@@ -127,7 +127,7 @@ def solve_batch(
         info = np.empty((n_targets, N_INFO))
         if n_targets:
             with compile_notice("batch solver"):
-                solve_many(arrays.blob, targets, init[None], params, cfg, info, False)
+                solve_rows(arrays.blob, targets, init[None], params, cfg, info)
     if obstacles is None:
         return batch_result(robot, cfg, info, tol, method, has_dir, kind == TargetKind.POSE.value)
     from ._avoid import clear_batch

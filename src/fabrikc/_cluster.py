@@ -34,7 +34,7 @@ def _solve_chunk(blob: np.ndarray, targets: np.ndarray, start: np.ndarray, param
     """The task a worker runs: (configurations, infos) of a chunk of target rows."""
     import numba
 
-    from ._core.entry import solve_many
+    from ._core.rows import solve_chain, solve_rows
 
     n_segments = start.shape[0]
     cfg = np.empty((targets.shape[0], n_segments, 3))
@@ -43,7 +43,10 @@ def _solve_chunk(blob: np.ndarray, targets: np.ndarray, start: np.ndarray, param
         threads = numba.get_num_threads()
         numba.set_num_threads(1)
         try:
-            solve_many(blob, targets, start[None], params, cfg, info, chained)
+            if chained:
+                solve_chain(blob, targets, start, params, cfg, info)
+            else:
+                solve_rows(blob, targets, start[None], params, cfg, info)
         finally:
             numba.set_num_threads(threads)
     return cfg, info

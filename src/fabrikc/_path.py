@@ -1,6 +1,6 @@
 """Following a path: every waypoint solved from the previous solution, as a control loop does.
 
-The waypoints are solved in order in one compiled loop (``_core.entry.solve_many``, chained); each
+The waypoints are solved in order in one compiled loop (``_core.rows.solve_chain``); each
 starts from the last converged solution before it. The change between consecutive solutions
 is measured in range-normalized bend-vector coordinates (:func:`step_sizes`), and a change
 larger than ``max_step`` is reported as a jump: the solution branch the robot was on ended
@@ -21,7 +21,7 @@ from ._orientation import row_target
 from ._batch import batch_arrays, cleared_arrays, target_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
-from ._core.entry import solve_many
+from ._core.rows import solve_chain
 from ._core.layout import N_INFO, Param, TargetKind, pack_params
 from ._errors import InputError
 from ._model import Robot, SegmentType
@@ -144,8 +144,8 @@ def solve_path(
         fields = cleared_arrays(cfg, info, tol, clear, margin)
     else:
         if n:
-            with compile_notice("batch solver"):
-                solve_many(arrays.blob, targets, start[None], pack_params(kind, tol, max_iter, code, initial is None), cfg, info, True)
+            with compile_notice("path solver"):
+                solve_chain(arrays.blob, targets, start, pack_params(kind, tol, max_iter, code, initial is None), cfg, info)
         fields = batch_arrays(cfg, info, tol)
     before = _previous(cfg, fields["converged"], start, initial is not None)
     step = step_sizes(robot, before, cfg)
@@ -206,8 +206,8 @@ def _blind_prefix(robot: Robot, targets: np.ndarray, initial: Any, params: np.nd
     cfg, info, clear = out
     blind = params.copy()
     blind[Param.DEFAULT_START] = 1.0 if initial is None else 0.0
-    with compile_notice("batch solver"):
-        solve_many(arrays_of(robot).blob, targets, initial_array(robot, initial)[None], blind, cfg, info, True)
+    with compile_notice("path solver"):
+        solve_chain(arrays_of(robot).blob, targets, initial_array(robot, initial), blind, cfg, info)
     rows = clearance_rows(robot, cfg, scene)
     good = batch_arrays(cfg, info, float(params[Param.TOL]))["converged"] & (rows[:, 0] >= margin)
     first = len(good) if good.all() else int(np.argmin(good))

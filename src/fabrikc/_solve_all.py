@@ -24,7 +24,7 @@ from ._batch import target_rows
 from ._clearance import Clearance, clearance_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
-from ._core.entry import solve_many
+from ._core.rows import solve_rows
 from ._core.layout import N_INFO, Info, Param, TargetKind, pack_params
 from ._errors import InputError
 from ._model import Robot, SegmentType
@@ -234,7 +234,7 @@ def _search(robot: Robot, row: np.ndarray, origin: np.ndarray, params: np.ndarra
         cfg = np.empty((k, robot.n_segments, 3))
         info = np.empty((k, N_INFO))
         with compile_notice("batch solver"):
-            solve_many(arrays.blob, np.repeat(row, k, axis=0), np.ascontiguousarray(starts), params, cfg, info, False)
+            solve_rows(arrays.blob, np.repeat(row, k, axis=0), starts, params, cfg, info)
         new = _add_distinct(robot, found, infos, cfg, info, tol, used)
         used += k
         if not new:

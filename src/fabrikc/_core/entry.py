@@ -1,10 +1,10 @@
-"""The one flat boundary between Python and the kernels.
+"""The flat boundary between Python and the kernels (with ``rows``, its entries for many rows).
 
-``solve_packed`` (one target, the per-call API), ``trace_one`` (one target, the chain
-recorded) and ``solve_many`` (many targets in parallel) take flat arrays and scalars in
-the layouts of ``layout``, check the inputs, pick the method's kernel, and verify the
-returned configuration by independent forward kinematics (``geometry.forward_frames``,
-eqs. 1–2, not the solver's joint chain) before reporting it.
+``solve_packed`` (one target, the per-call API) and ``trace_one`` (one target, the chain
+recorded) take flat arrays and scalars in the layouts of ``layout``, check the inputs, pick
+the method's kernel, and verify the returned configuration by independent forward
+kinematics (``geometry.forward_frames``, eqs. 1–2, not the solver's joint chain) before
+reporting it; ``solve_row`` and ``path_row`` do the same for one row of a batch or a path.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from .target import target_of
 from .tracking import TRACK_GUARD, TRACK_GUARD_FLOOR, track, track_space
 from .check import verify
 
-__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_many", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target", "path_space", "path_row", "info_converged", "step_size"]
+__all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_row", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target", "path_space", "path_row", "info_converged", "step_size"]
 
 
 @kernel
@@ -237,33 +237,6 @@ def trace_one(blob: Array, values: Array, start: Array, params: Array, hist: Arr
     return cfg, info
 
 
-@parallel_kernel
-def solve_many(blob: Array, targets: Array, starts: Array, params: Array, cfg_out: Array, info_out: Array, chained: bool) -> None:
-    """Solve checked target rows (N, TARGET_WIDTH) into cfg_out (N, n, 3), info_out (N, N_INFO):
-    in parallel over numba's threads, row j from starts[j % S] (starts (S, n, 3): one start for
-    all, or a start per row, as ``solve_all`` gives them); or, ``chained``, in order, each from
-    the last converged solution before it (a path, as a control loop follows it: until one
-    converges, from starts[0] as params say). One kernel for both: each entry compiles the
-    whole solver."""
-    base, table = read_blob(blob)
-    hist = np.empty(0)
-    trace = np.empty((0, 1))
-    steps = np.empty((0, table.shape[0], 3))
-    if not chained:
-        for j in prange(targets.shape[0]):
-            _solve_row(table, base, targets[j], starts[j % starts.shape[0]], params, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
-        return
-    current = starts[0].copy()
-    given = params.copy()
-    tol = params[Param.TOL]
-    ts = path_space(table)
-    for j in range(targets.shape[0]):
-        path_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], ts)
-        if info_converged(info_out[j], tol):
-            copy2(current, cfg_out[j])  # an element loop: a slice assignment here would be a parallel region per waypoint
-            given[Param.DEFAULT_START] = 0.0
-
-
 @leaf_kernel
 def info_converged(info, tol):
     """Whether a verified row's info (N_INFO,) meets its target (``_options.is_converged``)."""
@@ -340,9 +313,8 @@ def step_size(table, a, b):
 
 
 @kernel
-def _solve_row(table, base, target, start, params, out, info):
-    """One row of ``solve_many`` (a call, not inlined into the parallel loop, whose analysis
-    of array shapes does not follow the solvers' workspaces)."""
+def solve_row(table, base, target, start, params, out, info):
+    """One row of a batch (``rows.solve_range``), by the method that params name."""
     _solve_any(_prepare(table, base, start, target, params, out, info))
 
 
