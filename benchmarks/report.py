@@ -115,6 +115,18 @@ def _cli(res: dict[str, Any]) -> list[str]:
     return [f"CLI: `fabrikc solve` on one target, fresh process, warm compile cache: median **{res['cli']['median_s']:.2f} s** wall.\n"]
 
 
+def _first_call(res: dict[str, Any]) -> list[str]:
+    e = res["first_call"]
+
+    def runs(seconds: list[float]) -> str:
+        return ", ".join(f"{x:.1f}" for x in seconds)
+
+    return [f"First call in a fresh install (a copy of the package without its compiled cache, in its own process; the call "
+            f"timed inside it, compiling included), taking turns: `fabrikc.solve` of case 1 median **{e['median_solve_s']:.1f} s** "
+            f"({runs(e['solve_s'])}; goal ≤ 30 s), `fabrikc.solve_batch` of one row median **{e['median_batch_s']:.1f} s** "
+            f"({runs(e['batch_s'])}).\n"]
+
+
 def _fig5(res: dict[str, Any]) -> list[str]:
     L = ["## Case 1 (Fig. 5): error against iteration\n", "| start | method | converged | iterations | error after iteration 1 (mm) |",
          "|---|---|---|---|---|"]
@@ -340,6 +352,7 @@ SECTIONS: list[tuple[str, Callable[[dict[str, Any]], list[str]]]] = [
     ("budget", _budget),
     ("tracking", _tracking),
     ("cli", _cli),
+    ("first_call", _first_call),
     ("unreachable", _unreachable),
     ("formats", _formats),
     ("sampling", _sampling),

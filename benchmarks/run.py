@@ -51,6 +51,7 @@ def suites(quick: bool) -> dict[str, Callable[[Callable[[str], None]], Any]]:
         "budget": lambda say: use.bench_budget(n, say),
         "tracking": lambda say: use.bench_tracking(3 if quick else 21, say),
         "cli": use.bench_cli,
+        "first_call": lambda say: use.bench_first_call(1 if quick else 3, say),
         "unreachable": lambda say: first.bench_unreachable(n_unreachable, say),
         "formats": lambda say: first.bench_formats(n_rows, say),
         "sampling": lambda say: first.bench_sampling(n_rows, say),

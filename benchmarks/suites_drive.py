@@ -87,7 +87,7 @@ def _clock():
 
 @functools.cache
 def _timed_loop():
-    """``solve_path``'s compiled loop (``_core.entry.solve_many``, chained: each waypoint from the
+    """``solve_path``'s compiled loop (``_core.rows.solve_chain``: each waypoint from the
     last converged solution) with a monotonic clock read before and after every waypoint's solve
     (about 30 ns a reading): each waypoint's own time inside the loop. Compiled once, here only."""
     import numba

@@ -1,11 +1,14 @@
 """Suites of how the solver is used: batch throughput, the iteration budget, tracking a path
-in a control loop, and the command line's start-up time."""
+in a control loop, the command line's start-up time, and the first call's compile time."""
 
 from __future__ import annotations
 
+import os
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -144,3 +147,49 @@ def bench_cli(report) -> CliStart:
         walls.append(time.perf_counter() - t0)
     report(f"cli: median {statistics.median(walls):.2f} s wall (exit {proc.returncode})")
     return CliStart(statistics.median(walls), walls, proc.returncode)
+
+
+@dataclass(frozen=True)
+class FirstCall:
+    solve_s: list[float]
+    batch_s: list[float]
+    median_solve_s: float
+    median_batch_s: float
+
+
+#: The first call, timed inside a fresh process: case 1's README target by ``solve``, or one
+#: row of it by ``solve_batch``.
+_FIRST_CALL = """
+import sys, time
+import fabrikc
+robot = fabrikc.load_robot(sys.argv[2])
+t0 = time.perf_counter()
+if sys.argv[1] == "solve":
+    ok = fabrikc.solve(robot, [51.9241, -25.2981, 95.2654], [0.9236, 0.0795, 0.375]).converged
+else:
+    ok = bool(fabrikc.solve_batch(robot, [[51.9241, -25.2981, 95.2654]], [[0.9236, 0.0795, 0.375]]).converged[0])
+print(time.perf_counter() - t0, ok)
+"""
+
+
+def _first_call(what: str) -> float:
+    """Seconds of the first ``what`` ("solve" or "batch") in a fresh install: a copy of the
+    package without any compiled cache, in its own process with its own numba cache folder."""
+    with tempfile.TemporaryDirectory(prefix="fabrikc-first-") as tmp:
+        shutil.copytree(Path(fabrikc.__file__).parent, Path(tmp) / "fabrikc", ignore=shutil.ignore_patterns("__pycache__"))
+        env = dict(os.environ, PYTHONPATH=tmp, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"))
+        proc = subprocess.run([sys.executable, "-c", _FIRST_CALL, what, str(EXAMPLES / "case1.toml")], env=env, capture_output=True, text=True, check=True)
+    seconds, converged = proc.stdout.split()
+    if converged != "True":
+        raise RuntimeError(f"the first {what} did not converge")
+    return float(seconds)
+
+
+def bench_first_call(runs, report) -> FirstCall:
+    """The first solve and the first batch in a fresh install, taking turns (issue 11: ≤ 30 s)."""
+    solve_s, batch_s = [], []
+    for _ in range(runs):
+        solve_s.append(_first_call("solve"))
+        batch_s.append(_first_call("batch"))
+    report(f"first call: solve median {statistics.median(solve_s):.1f} s, batch {statistics.median(batch_s):.1f} s")
+    return FirstCall(solve_s, batch_s, statistics.median(solve_s), statistics.median(batch_s))
