@@ -1,12 +1,17 @@
-"""The compiled core's disk cache: stamped with a hash of all of the core's sources, so an
-edit to any core module makes the next call compile anew (no stale machine code), and the
-one-line notice appears only when something is really compiled."""
+"""How the core is compiled and cached: the disk cache is stamped with a hash of all of the
+core's sources, so an edit to any core module makes the next call compile anew (no stale
+machine code), and the one-line notice appears only when something is really compiled;
+internal kernels become IR for their callers only, and the batch's parallel kernel, which
+calls its row solver through a pointer, refuses arrays its signature would misread."""
 
 from __future__ import annotations
 
 import shutil
 import subprocess
 import sys
+
+import numpy as np
+import pytest
 
 from fabrikc._core import _jit, entry, geometry, rows
 
@@ -71,3 +76,15 @@ def test_an_internal_kernel_is_kept_as_ir_for_its_callers_and_only_they_become_m
     ((_, outer),) = caller.overloads.items()
     assert isinstance(inner.library, _jit.LinkOnlyLibrary) and inner.library.get_pointer_to_function("anything") == 0
     assert not isinstance(outer.library, _jit.LinkOnlyLibrary)
+
+
+def test_the_batch_entry_refuses_arrays_its_compiled_signature_would_misread(case1):
+    from fabrikc._compiled import arrays_of
+    from fabrikc._core.layout import N_INFO, TARGET_WIDTH
+
+    blob = arrays_of(case1).blob
+    targets, starts, params = np.zeros((2, TARGET_WIDTH)), np.zeros((1, 3, 3)), np.zeros(8)
+    with pytest.raises(ValueError, match=r"writable C-ordered float64 arrays of 3 dimensions, got float64 \(2, 3, 3\)"):
+        rows.solve_rows(blob, targets, starts, params, np.empty((3, 2, 3)).transpose(1, 0, 2), np.empty((2, N_INFO)))
+    with pytest.raises(ValueError, match=r"reads arrays of 3 dimensions here, got shape \(3, 3\)"):
+        rows.solve_rows(blob, targets, starts[0], params, np.empty((2, 3, 3)), np.empty((2, N_INFO)))

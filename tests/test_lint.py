@@ -62,6 +62,20 @@ def test_compiled_functions_are_short_with_few_parameters():
     assert not bad, bad
 
 
+def test_compiled_functions_neither_print_nor_raise():
+    # Internal kernels are kept as IR only (_jit.LinkOnlyLibrary): their environment, which a
+    # print or an exception built from runtime values needs, is not set on the run that compiles.
+    bad = []
+    for path, node, compiled in _functions():
+        if not compiled:
+            continue
+        for inner in ast.walk(node):
+            printing = isinstance(inner, ast.Call) and isinstance(inner.func, ast.Name) and inner.func.id == "print"
+            if printing or isinstance(inner, ast.Raise):
+                bad.append(f"{path.name}:{node.name} line {inner.lineno}")
+    assert not bad, bad
+
+
 def test_value_model_and_readers_import_without_numba():
     code = "import sys, fabrikc, fabrikc._model, fabrikc._io; sys.exit(int('numba' in sys.modules))"
     assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0

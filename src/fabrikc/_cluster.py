@@ -30,11 +30,11 @@ CHUNK_ROWS = 65536
 _KERNEL_LOCK = threading.Lock()
 
 
-def _solve_chunk(blob: np.ndarray, targets: np.ndarray, start: np.ndarray, params: np.ndarray, chained: bool) -> tuple[np.ndarray, np.ndarray]:
+def _solve_chunk(blob: np.ndarray, targets: np.ndarray, start: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The task a worker runs: (configurations, infos) of a chunk of target rows."""
     import numba
 
-    from ._core.rows import solve_chain, solve_rows
+    from ._core.rows import solve_rows
 
     n_segments = start.shape[0]
     cfg = np.empty((targets.shape[0], n_segments, 3))
@@ -43,10 +43,7 @@ def _solve_chunk(blob: np.ndarray, targets: np.ndarray, start: np.ndarray, param
         threads = numba.get_num_threads()
         numba.set_num_threads(1)
         try:
-            if chained:
-                solve_chain(blob, targets, start, params, cfg, info)
-            else:
-                solve_rows(blob, targets, start[None], params, cfg, info)
+            solve_rows(blob, targets, start[None], params, cfg, info)
         finally:
             numba.set_num_threads(threads)
     return cfg, info
@@ -56,7 +53,7 @@ def _warm(blob: np.ndarray, start: np.ndarray, params: np.ndarray) -> bool:
     """Load (or compile) the kernels on a worker before the first chunk."""
     target = np.zeros((1, TARGET_WIDTH))
     target[0, 2] = 1.0
-    _solve_chunk(blob, target, start, params, False)
+    _solve_chunk(blob, target, start, params)
     return True
 
 
@@ -77,7 +74,7 @@ def iter_rows_on(client: Any, blob: np.ndarray, chunks: Iterable[np.ndarray], st
     blob_f, start_f = client.scatter([blob, start], broadcast=True, hash=False)
     pending: deque[Any] = deque()
     for rows in chunks:
-        pending.append(client.submit(_solve_chunk, blob_f, rows, start_f, params, False, pure=False))
+        pending.append(client.submit(_solve_chunk, blob_f, rows, start_f, params, pure=False))
         if len(pending) >= window:
             yield pending.popleft().result()
     while pending:

@@ -104,8 +104,11 @@ for _cls in (CoreUserWideLocator, CoreInTreeLocator):
 
 class _EnvlessCodegen:
     """numba's code generator, except that it writes no environment pointer into machine code
-    that a :class:`LinkOnlyLibrary` never makes (an internal kernel's environment is unused:
-    the core raises nothing and makes no Python objects, and a cached entry restores its own only)."""
+    that a :class:`LinkOnlyLibrary` never makes. An internal kernel's environment (the Python
+    objects it would need) is then set only when its entry is loaded from the cache, so an
+    internal kernel must not need one: no ``print``, no exception built from runtime values, no
+    object mode, and no recursion (an unresolved call is resolved only in machine code). The core
+    has none of them; ``tests/test_lint.py`` checks the first two."""
 
     def __init__(self, codegen: Any) -> None:
         self._codegen = codegen

@@ -251,7 +251,7 @@ def path_space(table):
 
 @kernel
 def path_row(table, base, target, start, params, out, info, ts):
-    """One waypoint of a path (``solve_many``, chained) from ``start``, the last converged
+    """One waypoint of a path (``rows.solve_chain``) from ``start``, the last converged
     solution: by the tracker (``tracking.track``; ts: :func:`path_space`) where the start is
     a solution's and the method FABRIKc's, verified like any solve; by the whole solver from
     the same start where the tracker does not meet the target (or the start is the default

@@ -72,9 +72,12 @@ def solve_many(solve: Any, blob: Array, targets: Array, starts: Array, params: A
 def solve_rows(blob: Array, targets: Array, starts: Array, params: Array, cfg_out: Array, info_out: Array) -> None:
     """Solve checked target rows (N, TARGET_WIDTH) into cfg_out (N, n, 3) and info_out
     (N, N_INFO), in parallel; row j from starts[j % S] (S, n, 3). Rows are independent."""
-    run, pointer = _compiled_pair()
+    for out, ndim in ((cfg_out, 3), (info_out, 2)):
+        if out.ndim != ndim or out.dtype != np.float64 or not (out.flags.c_contiguous and out.flags.writeable):
+            raise ValueError(f"solve_rows writes into writable C-ordered float64 arrays of {ndim} dimensions, got {out.dtype} {out.shape}")
+    run, pointer = _compiled_pair()  # its entry point reads arrays by the compiled signature, unchecked
     chunk = max(1, min(ROW_CHUNK, targets.shape[0] // (2 * numba.get_num_threads())))
-    run(pointer, _frozen(blob), _c(targets), _c(starts), _c(params), cfg_out, info_out, chunk)
+    run(pointer, _frozen(blob), _c(targets, 2), _c(starts, 3), _c(params, 1), cfg_out, info_out, chunk)
 
 
 class _Pointer(NamedTuple):
@@ -99,14 +102,18 @@ def _compiled_pair() -> tuple[Any, _Pointer]:
 
 def _frozen(blob: Array) -> Array:
     """A read-only C-ordered float64 array of the blob's values (a robot's own blob is one already)."""
+    if blob.ndim != 2:
+        raise ValueError(f"solve_rows reads a robot blob of 2 dimensions, got shape {blob.shape}")
     if blob.flags.writeable or not blob.flags.c_contiguous or blob.dtype != np.float64:
         blob = np.array(blob, dtype=np.float64, order="C")
         blob.setflags(write=False)
     return blob
 
 
-def _c(arr: Array) -> Array:
+def _c(arr: Array, ndim: int) -> Array:
     """A writable C-ordered float64 array of arr's values (arr itself where it is one)."""
+    if arr.ndim != ndim:
+        raise ValueError(f"solve_rows reads arrays of {ndim} dimensions here, got shape {arr.shape}")
     if arr.dtype == np.float64 and arr.flags.c_contiguous and arr.flags.writeable:
         return arr
     return np.array(arr, dtype=np.float64, order="C")
