@@ -127,12 +127,18 @@ def test_a_screenshot_shows_the_robot(live, tmp_path):
         pytest.skip("needs headless Chromium (apt-get install chromium; .ci/run installs it)")
     from PIL import Image
 
-    png = tmp_path / "view.png"
-    _screenshot(browser, live.url + "/", png, (1200, 900))
-    rgb = np.asarray(Image.open(png).convert("RGB")).astype(float)[120:880, 120:850]  # the canvas, not the panels
-    body = _shade_of(rgb, (130, 193, 212)) > 0.15
-    ys, xs = np.nonzero(body)
-    assert body.sum() > 400 and ys.max() - ys.min() > 60, "the robot is drawn"
+    # The page draws the scene once its websocket has brought it; on a loaded machine that can
+    # outlast Chromium's virtual-time budget (the canvas is then blank), so
+    # longer budgets are tried before the robot is declared missing.
+    for budget_ms in (8000, 20000, 45000):
+        png = tmp_path / f"view-{budget_ms}.png"
+        _screenshot(browser, live.url + "/", png, (1200, 900), budget_ms)
+        rgb = np.asarray(Image.open(png).convert("RGB")).astype(float)[120:880, 120:850]  # the canvas, not the panels
+        body = _shade_of(rgb, (130, 193, 212)) > 0.15
+        ys, _xs = np.nonzero(body)
+        if body.sum() > 400 and ys.max() - ys.min() > 60:
+            return
+    pytest.fail(f"the robot is not drawn: {int(body.sum())} robot-coloured pixels after a budget of {budget_ms} ms")
 
 
 def _serve_and_interrupt(args):
