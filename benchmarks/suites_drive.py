@@ -92,9 +92,10 @@ def _timed_loop():
     (about 30 ns a reading): each waypoint's own time inside the loop. Compiled once, here only."""
     import numba
 
-    from fabrikc._core.entry import info_converged, path_row, path_space
-    from fabrikc._core.layout import Param, read_blob
+    from fabrikc._core.entry import path_space
+    from fabrikc._core.layout import read_blob
     from fabrikc._core.problem import Outputs
+    from fabrikc._core.rows import chain_row
 
     clock = _clock()
     monotonic = 1  # CLOCK_MONOTONIC
@@ -107,18 +108,14 @@ def _timed_loop():
         steps = np.empty((0, table.shape[0], 3))
         current = start.copy()
         given = params.copy()
-        tol = params[Param.TOL]
         now = np.zeros(2, dtype=np.int64)
         space = path_space(table)
         for j in range(targets.shape[0]):
             clock(monotonic, now.ctypes.data)
             t0 = now[0] * 1_000_000_000 + now[1]
-            path_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], space)
+            chain_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], space)
             clock(monotonic, now.ctypes.data)
             ns[j] = now[0] * 1_000_000_000 + now[1] - t0
-            if info_converged(info_out[j], tol):
-                current[:, :] = cfg_out[j]
-                given[Param.DEFAULT_START] = 0.0
 
     return loop
 

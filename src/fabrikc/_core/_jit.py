@@ -189,9 +189,10 @@ def inlined_kernel(func: F) -> F:
     """A kernel inlined into its callers by numba, taking on their runtime setting.
 
     For steps called from one place and for builders: views built inside the allocating
-    caller cost no reference counts across a call. Not for large bodies: numba copies an inlined body once
-    per block of it, each copy with all of its variables, so the time grows with blocks ×
-    variables (the finish's loop of 99 blocks and 1130 variables took 1.3 s to inline).
+    caller cost no reference counts across a call. Not for large bodies: numba copies an
+    inlined body once per block of it, each copy with all of its variables, so the time grows
+    with blocks × variables (the finish's loop of 99 blocks and 1130 variables took 1.3 s to
+    inline).
     """
     return njit(error_model="numpy", inline="always", **_INTERNAL)(func)
 

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 from numba import prange, types
 
-from ._jit import entry_kernel, parallel_kernel
+from ._jit import entry_kernel, inlined_kernel, parallel_kernel
 from .arrays import copy2
 from .entry import info_converged, path_row, path_space, solve_row
 from .layout import Param, read_blob
@@ -29,7 +29,7 @@ from .problem import Outputs
 
 Array = np.ndarray
 
-__all__ = ["solve_rows", "solve_range", "solve_many", "solve_chain", "RANGE_SIGNATURE", "MANY_SIGNATURE", "ROW_CHUNK"]
+__all__ = ["solve_rows", "solve_range", "solve_many", "solve_chain", "chain_row", "RANGE_SIGNATURE", "MANY_SIGNATURE", "ROW_CHUNK"]
 
 #: The most rows per call of :func:`solve_range` (each call sets up its empty outputs once);
 #: fewer when that would leave a thread without rows (``solve_all``'s rounds of 16).
@@ -130,10 +130,17 @@ def solve_chain(blob: Array, targets: Array, start: Array, params: Array, cfg_ou
     steps = np.empty((0, table.shape[0], 3))
     current = start.copy()
     given = params.copy()
-    tol = params[Param.TOL]
     ts = path_space(table)
     for j in range(targets.shape[0]):
-        path_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], ts)
-        if info_converged(info_out[j], tol):
-            copy2(current, cfg_out[j])
-            given[Param.DEFAULT_START] = 0.0
+        chain_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], ts)
+
+
+@inlined_kernel
+def chain_row(table, base, target, current, given, out, info, ts):
+    """One waypoint of a path (``entry.path_row``) from ``current`` (n, 3), the last converged
+    solution; where it converges, its solution becomes ``current`` and ``given`` (the path's
+    params, N_PARAMS) no longer asks for the default start."""
+    path_row(table, base, target, current, given, out, info, ts)
+    if info_converged(info, given[Param.TOL]):
+        copy2(current, out.cfg)
+        given[Param.DEFAULT_START] = 0.0
