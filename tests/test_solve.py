@@ -12,6 +12,8 @@ from hypothesis import strategies as st
 import fabrikc
 from fabrikc import Robot, Segment, UnreachableTarget
 
+from .conftest import EXAMPLES
+
 
 
 def _fk_tip(robot, configuration):
@@ -270,3 +272,23 @@ def test_configuration_within_limits_agrees_with_the_solver(case2):
     p, z = _fk_tip(case2, cfg)
     result = fabrikc.solve(case2, p, z)
     assert result.within_limits == result.configuration.within_limits() is True
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=config_seeds, turn=st.floats(3e-6, 3e-5))
+def test_a_start_on_the_target_position_but_turned_from_its_direction_is_solved(seed, turn):
+    """A control loop's last solution, the target turned a little and not moved: the start's tip
+    is within tol of p* but its direction misses ẑ* by more than 1e-6 rad (the last bend changed
+    by ``turn``: the tip moves by about L₃·turn/2 ≤ 5e-4 mm). It used to come back unsolved
+    after 0 iterations: the start's error counted its position only."""
+    robot = fabrikc.load_robot(EXAMPLES / "case1.toml")
+    cfg = fabrikc.random_configurations(robot, 1, np.random.default_rng(seed))[0]
+    cfg[:, 0] = np.minimum(cfg[:, 0], np.radians(80.0))
+    p, z = _fk_tip(robot, cfg)
+    start = cfg.copy()
+    start[2, 0] += turn
+    sp, sz = _fk_tip(robot, start)
+    assert np.linalg.norm(sp - p) <= 1e-3 and _angle(sz, z) > 1e-6
+    result = fabrikc.solve(robot, p, z, initial=start)
+    assert result.converged
+    _check_solution(robot, result, p, z)

@@ -33,10 +33,11 @@ from .chain import Chain, Kept, cfg_from_params, chain_from_params, chain_in, ch
 from .constraints import reach_of
 from .chain import angles_from_chain
 from .finish import FinishSpace, finish, finish_space, goal_error
-from .layout import KernelInfo, MethodCode, SolveOptions, Unreachable
+from .layout import DIRECTION_TOL, KernelInfo, MethodCode, SolveOptions, Unreachable
 from .problem import Outputs, Problem, Records, begin, reach_recorded, straight_only, write_configuration
 from .proofs import pair_unreachable, wrist_unreachable
 from .target import roll_error
+from .vec3 import angle, row
 
 __all__ = ["Workspace", "fabrikc_space", "solve_fabrikc", "seed_start", "REACH_WINDOW", "REACH_RHO"]
 
@@ -137,6 +138,13 @@ def _goal(pb, ws, pos):
     return goal_error(pos, roll_error(ws.R, pb.tgt.x, pb.tgt.y), pb.tgt, pb.opts.tol)
 
 
+@leaf_kernel
+def _turned(pb, ws):
+    """Whether the chain, built from a configuration (a start), has its tip turned from ẑ* by
+    more than DIRECTION_TOL (a reaching iteration or the finish puts it on ẑ*)."""
+    return pb.tgt.has_dir and angle(row(ws.ch.D, pb.topo.m), pb.tgt.z) > DIRECTION_TOL
+
+
 @inlined_kernel
 def _run(pb, ws, pr, err):
     """The loop of steps until the chain is within tol or the budget is spent."""
@@ -144,6 +152,8 @@ def _run(pb, ws, pr, err):
     switch = opts.switch * reach_of(pb.lim)
     pos = err  # the position error (err: the goal error, with the roll of a full pose)
     err = _goal(pb, ws, pos)
+    if err <= opts.tol and _turned(pb, ws):
+        err = np.inf  # a start on p* turned from ẑ*, not a solution: solved, not returned as it is
     pr = Progress(pr.it, pr.polish, pr.restarts, err, pr.rec, pr.proof)
     window_err = err
     run_it = 0
