@@ -9,9 +9,12 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import fabrikc
 import fabrikc._stream
+from fabrikc._steps import bend_coordinates, from_bend_coordinates
 from benchmarks._reference import tip_poses
 from fabrikc import InputError
 from fabrikc.cli import main
@@ -253,3 +256,39 @@ def test_plot_plays_a_path(tmp_path, capsys, case2, ext):
         assert text.count('"name":"11"') == 1 and "waypoint " in text
     assert main(["plot", CASE2, "--path", str(path), "--out", str(tmp_path / "x.png")]) == 2
     assert capsys.readouterr().err == "fabrikc plot: --path plays a .gif or an .html, got 'x.png'\n"
+
+
+def test_the_path_is_planned_again_where_the_tracked_branch_ends(case1):
+    """Seed 2's path: the tracker alone slides along a limit before waypoint 1400, steps of
+    about 6x the path's own. solve_path's look-ahead joins the branch after the slide over the
+    waypoints before it: every step within 2x the path's own, every waypoint a solution (checked
+    by the reference kinematics), and the path away from the slide the tracker's own."""
+    cfgs, P, Z = smooth_path(case1, 21, 100, np.random.default_rng(2))
+    own = fabrikc.step_sizes(case1, cfgs[:-1], cfgs[1:]).max()
+    alone = fabrikc.solve_path(case1, P, Z, initial=cfgs[0], lookahead=False)
+    planned = fabrikc.solve_path(case1, P, Z, initial=cfgs[0])
+    assert alone.converged.all() and alone.step.max() > 4 * own
+    assert planned.converged.all() and not planned.jump.any() and planned.step.max() <= 2 * own
+    p, z = tip_poses(case1, planned.configurations)
+    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
+    assert (planned.configurations[:, :, 0] <= np.radians(90.0) + 1e-9).all()
+    assert np.allclose(planned.step[1:], fabrikc.step_sizes(case1, planned.configurations[:-1], planned.configurations[1:]))
+    changed = np.flatnonzero(np.abs(planned.configurations - alone.configurations).max(axis=(1, 2)) > 0)
+    assert 0 < len(changed) <= 400 and changed.min() >= 1000 and changed.max() < 1500
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_bend_coordinates_are_undone_by_from_bend_coordinates(seed):
+    """A configuration of continuum (fixed and extensible) and straight segments, to bend-vector
+    coordinates and back: θ and the lengths again; δ again where θ > 0 (δ of a straight bend is
+    the one given as ``like``)."""
+    robot = fabrikc.Robot((fabrikc.Segment.prismatic(0.0, 20.0), fabrikc.Segment.continuum(50.0, 120.0),
+                           fabrikc.Segment.continuum((30.0, 45.0), 90.0), fabrikc.Segment.rigid(5.0)))
+    cfg = fabrikc.random_configurations(robot, 8, np.random.default_rng(seed))
+    cfg[0, 1, 0] = 0.0  # a straight continuum segment
+    back = from_bend_coordinates(robot, bend_coordinates(robot, cfg), cfg)
+    assert np.allclose(back[..., 0], cfg[..., 0], atol=1e-12) and np.allclose(back[..., 2], cfg[..., 2], atol=1e-12)
+    bent = cfg[..., 0] > 0
+    assert np.allclose(np.cos(back[..., 1][bent] - cfg[..., 1][bent]), 1.0, atol=1e-12)
+    assert np.array_equal(back[0, 1, 1], cfg[0, 1, 1])

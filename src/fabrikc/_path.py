@@ -24,12 +24,14 @@ from ._core._jit import compile_notice
 from ._core.rows import solve_chain
 from ._core.layout import N_INFO, Param, TargetKind, pack_params
 from ._errors import InputError
-from ._model import Robot, SegmentType
+from ._model import Robot
 from ._options import DEFAULT_MAX_ITER, Method, check_options
 from ._results import BatchResult
 from ._scene import Obstacle, Scene, as_scene
 from ._avoid import DEFAULT_SEEDS
 from ._solver import initial_array, target_kind
+from ._steps import bend_coordinates, step_sizes
+from ._replan import Tracked, replan
 
 __all__ = ["bend_coordinates", "PathResult", "solve_path", "step_sizes", "DEFAULT_MAX_STEP"]
 
@@ -56,34 +58,6 @@ class PathResult(BatchResult):
     tendon_step: np.ndarray | None
 
 
-def _scales(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """Per segment: 1 / max_bend (0 for straight ones) and 1 / length range (0 for fixed ones)."""
-    bend = np.array([1.0 / s.max_bend if s.type is SegmentType.CONTINUUM else 0.0 for s in robot.segments])
-    length = np.array([0.0 if s.fixed_length else 1.0 / (s.length_max - s.length_min) for s in robot.segments])
-    return bend, length
-
-
-def bend_coordinates(robot: Robot, cfgs: npt.ArrayLike) -> np.ndarray:
-    """Configurations (..., n, 3) in bend-vector coordinates normalized by the ranges (..., 3n):
-    per segment θ cos δ / max_bend, θ sin δ / max_bend (0 for straight segments) and the length
-    / its range (0 for fixed lengths). Smooth through the straight shape: δ's wrap-around and its
-    arbitrary value at θ = 0 do not move a point."""
-    c = np.asarray(cfgs, dtype=float)
-    bend, length = _scales(robot)
-    u = c[..., 0] * np.cos(c[..., 1]) * bend
-    v = c[..., 0] * np.sin(c[..., 1]) * bend
-    return np.concatenate([u, v, c[..., 2] * length], axis=-1)
-
-
-def step_sizes(robot: Robot, before: npt.ArrayLike, after: npt.ArrayLike) -> np.ndarray:
-    """L∞ change from configurations ``before`` to ``after`` ((..., n, 3) each) in bend-vector
-    coordinates normalized by the ranges (:func:`bend_coordinates`): 1 is a whole bending limit
-    or a whole length range. The bend vector θ (cos δ, sin δ) is smooth through the straight
-    shape, so neither δ's wrap-around nor its arbitrary value at θ = 0 counts as a change."""
-    step: np.ndarray = np.abs(bend_coordinates(robot, after) - bend_coordinates(robot, before)).max(axis=-1)
-    return step
-
-
 def solve_path(
     robot: Robot,
     positions: npt.ArrayLike,
@@ -98,6 +72,7 @@ def solve_path(
     margin: float = 0.0,
     seeds: int = DEFAULT_SEEDS,
     orientations: npt.ArrayLike | None = None,
+    lookahead: bool = True,
 ) -> PathResult:
     """Solve the waypoints of a path in order, each from the last converged solution before it.
 
@@ -106,6 +81,9 @@ def solve_path(
     limits (``_core.tracking``: a few Gauss–Newton steps that keep to the target; a waypoint
     that repeats the last leaves the robot as it is), and to the whole solver from the same
     start where that does not meet it; the other methods solve every waypoint by themselves.
+    With ``lookahead`` (method ``"fabrikc"``, no obstacles), where the tracked solution moved
+    many times more than the target (its branch ran into a limit), the path is planned again
+    there: the change of branch is spread over the waypoints before it (``_replan``).
 
     Args:
         robot: The robot.
@@ -118,6 +96,9 @@ def solve_path(
         max_step: The largest :func:`step_sizes` change that is not a jump (default
             :data:`DEFAULT_MAX_STEP`).
         tol, max_iter, method: As for :func:`~fabrikc.solve`, for every waypoint.
+        lookahead: Plan the path again around its events (above); ``False``: every waypoint
+            only from the previous solution, as a control loop that sees one waypoint at a
+            time follows the path.
         obstacles, margin, seeds: As for :func:`~fabrikc.solve`: every waypoint is solved
             among the obstacles, from the last converged (clear) solution, one call each (with
             method ``"fabrikc"`` the tracker's solution is kept where it is clear by the
@@ -146,6 +127,8 @@ def solve_path(
         if n:
             with compile_notice("path solver"):
                 solve_chain(arrays.blob, targets, start, pack_params(kind, tol, max_iter, code, initial is None), cfg, info)
+        if lookahead and method == "fabrikc":
+            replan(robot, Tracked(targets, cfg, info, start, pack_params(kind, tol, max_iter, code, False)))
         fields = batch_arrays(cfg, info, tol)
     before = _previous(cfg, fields["converged"], start, initial is not None)
     step = step_sizes(robot, before, cfg)

@@ -1,0 +1,261 @@
+"""Looking ahead along a path (beyond the paper): where the tracked solution moved much more
+than the target did, the path is planned again around that place.
+
+A tracker that knows only the last solution stays on one branch of a redundant robot's
+solutions. Where that branch runs into a bending limit, the solution slides along the limit
+or leaves for another branch: steps many times the path's usual step (an *event*: a step over
+EVENT_FACTOR times the median step of the waypoints whose target moved). With the whole path
+known, the change of branch can be spread over the waypoints before it:
+
+1. the path is tracked backwards, from a solution after the event, over the waypoints before
+   it (``rows.solve_chain`` on them in reverse order): the branch the robot is on after the
+   event, as far back as it goes smoothly;
+2. over a window before the event, each waypoint is solved from a blend of the two branches'
+   solutions (bend-vector coordinates, ``_steps``; the weight of the later branch rising
+   smoothly from 0 to 1), which lands on the solution nearest the blend (``rows.solve_rows``);
+3. the plan replaces the tracked waypoints if it lowers the largest step there. Windows of
+   FIRST_WINDOW, twice that, ... waypoints are tried, up to as far back as the later branch
+   goes; the first that keeps every step under the event threshold is kept, else the best.
+
+Every waypoint of a plan is a solution the kernels verified (forward kinematics and limits);
+the path's steps and jumps are measured afterwards on what is returned. The bench's smooth
+paths (``benchmarks/suites_drive.py``) chose the constants; paths of other seeds tested them.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ._core.layout import Info, N_INFO, Param
+from ._core.rows import solve_chain, solve_rows
+from ._model import Robot
+from ._options import is_converged
+from ._steps import bend_coordinates, from_bend_coordinates, step_sizes
+
+__all__ = ["replan", "Tracked", "EVENT_FACTOR"]
+
+#: An event: a waypoint whose step exceeds this many times the path's median step.
+EVENT_FACTOR = 2.5
+#: The later branch counts back from the event while its own steps stay within this many
+#: times the event threshold (it too changes fastest next to the event).
+BRANCH_FACTOR = 1.6
+#: The later branch is tracked back from these many waypoints after the event's last one: a
+#: solution right after a slide often lies on its limit still.
+LATER = (1, 20, 80)
+#: How far back from an event the later branch is tracked first, waypoints, and at most (it
+#: is tracked 4 times as far each time no window within its reach kept every step under the
+#: threshold).
+FIRST_BACK = 32
+BACK = 512
+#: The first window tried, waypoints (then twice that, and so on).
+FIRST_WINDOW = 8
+#: Events examined per path (each costs a few backward tracks and blends).
+MAX_EVENTS = 32
+
+
+class Tracked(NamedTuple):
+    """A path as tracked: its checked target rows (N, TARGET_WIDTH), configurations (N, n, 3)
+    and infos (N, N_INFO), written in place by :func:`replan`; the start before its first
+    waypoint (n, 3); the tracker's params (N_PARAMS,), its start a solution's."""
+
+    targets: np.ndarray
+    cfg: np.ndarray
+    info: np.ndarray
+    start: np.ndarray
+    params: np.ndarray
+
+
+def replan(robot: Robot, path: Tracked) -> int:
+    """Plan the tracked path again around its events (module docstring), in place; returns
+    how many waypoints were replaced."""
+    n = path.cfg.shape[0]
+    moving = _target_moved(path.targets)
+    if not moving.any():
+        return 0
+    tried = np.zeros(n, dtype=bool)
+    replaced = 0
+    for _ in range(MAX_EVENTS):
+        step = _steps(robot, path)
+        threshold = EVENT_FACTOR * float(np.median(step[moving]))
+        ok = _converged(path)
+        candidates = np.flatnonzero((step > threshold) & ~tried & ok)
+        if candidates.size == 0 or not threshold > 0:
+            break
+        a = b = int(candidates[0])
+        while b + 1 < n and step[b + 1] > threshold:
+            b += 1
+        tried[a : b + 1] = True
+        if a >= 2 and b + 1 < n and ok[b + 1]:
+            replaced += _plan_event(robot, path, (a, b), threshold)
+    return replaced
+
+
+def _target_moved(targets: np.ndarray) -> np.ndarray:
+    """(N,) whether each waypoint's target differs from the one before (False for the first)."""
+    moved = np.zeros(targets.shape[0], dtype=bool)
+    moved[1:] = (np.diff(targets[:, :9], axis=0) != 0.0).any(axis=1)
+    return moved
+
+
+def _steps(robot: Robot, path: Tracked, lo: int = 0, cfg: np.ndarray | None = None) -> np.ndarray:
+    """Each waypoint's step (``_steps.step_sizes``) from the one before, for ``cfg``: the
+    path's configurations from waypoint ``lo`` on (by default all of them)."""
+    cfg = path.cfg[lo:] if cfg is None else cfg
+    before = np.concatenate([(path.start if lo == 0 else path.cfg[lo - 1])[None], cfg[:-1]])
+    return step_sizes(robot, before, cfg)
+
+
+def _converged(path: Tracked) -> np.ndarray:
+    i = path.info
+    tol = float(path.params[Param.TOL])
+    return np.asarray(is_converged(i[:, Info.POS_ERR], i[:, Info.DIR_ERR], i[:, Info.LIMITS_OK] != 0.0, tol, i[:, Info.ORI_ERR]))
+
+
+def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: float) -> int:
+    """The best plan around the event (waypoints a..b) written into the path if it lowers the
+    largest step there; returns the waypoints replaced."""
+    a, b = event
+    best: tuple[float, int, np.ndarray, np.ndarray] | None = None  # (largest step, first waypoint, cfg, info)
+    for later in LATER:
+        e = b + later
+        if e >= path.cfg.shape[0]:
+            break
+        plan = _plan_from(robot, path, (a, e), threshold)
+        if plan is not None and (best is None or plan[0] < best[0]):
+            best = plan
+        if best is not None and best[0] <= threshold:
+            break
+    if best is None:
+        return 0
+    peak, w0, cfg, info = best
+    e = w0 + int(cfg.shape[0])
+    if not peak < float(_steps(robot, path, w0, path.cfg[w0 : e + 1]).max()):
+        return 0
+    path.cfg[w0:e] = cfg
+    path.info[w0:e] = info
+    return e - w0
+
+
+class Branch(NamedTuple):
+    """The later branch as far back as it has been tracked: its first waypoint, the
+    configurations (k, n, 3) and infos (k, N_INFO) of waypoints first..e-1, and whether it
+    can go no further back (it stopped being smooth, or reached the path's second waypoint)."""
+
+    first: int
+    cfg: np.ndarray
+    info: np.ndarray
+    done: bool
+
+
+def _plan_from(robot: Robot, path: Tracked, span: tuple[int, int], threshold: float) -> tuple[float, int, np.ndarray, np.ndarray] | None:
+    """Plans that join the later branch, tracked back from waypoint e's solution (FIRST_BACK
+    waypoints before the event's first waypoint a, then 4 times as many, up to BACK), before
+    a: (their largest step from their first waypoint w0 through e, w0, configurations and
+    infos of waypoints w0..e-1), the first under the threshold or the best."""
+    a, e = span
+    best = None
+    branch = None
+    tried: set[int] = set()
+    extent = FIRST_BACK
+    while True:
+        branch = _later_branch(robot, path, (max(a - extent, 1), e), threshold * BRANCH_FACTOR, branch)
+        if branch is None:
+            return best
+        for w0 in _windows(a, branch.first):
+            if w0 in tried:
+                continue
+            tried.add(w0)
+            plan = _joined(robot, path, (w0, a, e), branch)
+            if plan is None:
+                continue
+            if best is None or plan[0] < best[0]:
+                best = plan
+            if plan[0] <= threshold:
+                return best
+        if branch.done or extent >= BACK:
+            return best
+        extent *= 4
+
+
+def _joined(robot: Robot, path: Tracked, span: tuple[int, int, int], branch: Branch) -> tuple[float, int, np.ndarray, np.ndarray] | None:
+    """The plan of waypoints w0..e-1: a blend from w0 to a, the later branch from a to e, and its
+    largest step from w0 through e (as :func:`_plan_from` gives it); None if the blend fails."""
+    w0, a, e = span
+    cfg_b, info_b, first = branch.cfg, branch.info, branch.first
+    g = _blend(robot, path, (w0, a), cfg_b[w0 - first : a - first])
+    if g is None:
+        return None
+    cfg = np.concatenate([g[0], cfg_b[a - first :]])
+    info = np.concatenate([g[1], info_b[a - first :]])
+    return float(_steps(robot, path, w0, np.concatenate([cfg, path.cfg[e : e + 1]])).max()), w0, cfg, info
+
+
+def _windows(a: int, first: int) -> list[int]:
+    """The first waypoints of the windows tried before waypoint a: FIRST_WINDOW, twice that,
+    ... waypoints long, and the longest, back to ``first``; none if first is not before a."""
+    if first >= a:
+        return []
+    starts = []
+    w = FIRST_WINDOW
+    while a - w > first:
+        starts.append(a - w)
+        w *= 2
+    return starts + [max(first, 1)]
+
+
+def _later_branch(robot: Robot, path: Tracked, span: tuple[int, int], limit: float, branch: Branch | None) -> Branch | None:
+    """The path tracked backwards from waypoint e's solution down to waypoint lo, or further
+    back from where ``branch`` (the same, tracked less far) ends: smooth as long as every
+    waypoint converges with a step (measured backwards) within ``limit``; None where it is not
+    smooth even at e-1."""
+    lo, e = span
+    top, start = (e, path.cfg[e]) if branch is None else (branch.first, branch.cfg[0])
+    if branch is not None and (branch.done or lo >= top):
+        return branch
+    rows = np.ascontiguousarray(path.targets[lo:top][::-1])
+    cfg = np.empty((rows.shape[0], *path.cfg.shape[1:]))
+    info = np.empty((rows.shape[0], N_INFO))
+    solve_chain(_blob(robot), rows, np.ascontiguousarray(start), path.params, cfg, info)
+    back = Tracked(rows, cfg, info, start, path.params)
+    smooth = _converged(back) & (_steps(robot, back) <= limit)
+    count = int(np.argmin(smooth)) if not smooth.all() else smooth.shape[0]
+    if branch is None and count == 0:
+        return None
+    done = count < smooth.shape[0] or lo <= 1
+    new_cfg, new_info = cfg[:count][::-1], info[:count][::-1]
+    if branch is not None:
+        new_cfg, new_info = np.concatenate([new_cfg, branch.cfg]), np.concatenate([new_info, branch.info])
+    return Branch(top - count, np.ascontiguousarray(new_cfg), np.ascontiguousarray(new_info), done)
+
+
+def _blend(robot: Robot, path: Tracked, window: tuple[int, int], later: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Waypoints w0..a-1 solved from blends of the tracked solutions and the later branch's
+    (``later``, (a - w0, n, 3)), the later one's weight rising smoothly to 1: (configurations,
+    infos). A blend whose solve does not converge is tracked from the waypoint before it
+    instead; None if that does not converge either."""
+    w0, a = window
+    t = (np.arange(w0, a) - w0 + 1) / (a - w0 + 1)
+    weight = (t * t * (3.0 - 2.0 * t))[:, None]
+    tracked = path.cfg[w0:a]
+    mixed = (1.0 - weight) * bend_coordinates(robot, tracked) + weight * bend_coordinates(robot, later)
+    starts = np.ascontiguousarray(from_bend_coordinates(robot, mixed, tracked))
+    cfg = np.empty(tracked.shape)
+    info = np.empty((a - w0, N_INFO))
+    solve_rows(_blob(robot), np.ascontiguousarray(path.targets[w0:a]), starts, path.params, cfg, info)
+    blended = Tracked(path.targets[w0:a], cfg, info, path.start, path.params)
+    for k in np.flatnonzero(~_converged(blended)):
+        previous = cfg[k - 1] if k else path.cfg[w0 - 1]
+        solve_chain(_blob(robot), np.ascontiguousarray(path.targets[w0 + k : w0 + k + 1]), np.ascontiguousarray(previous), path.params,
+                    cfg[k : k + 1], info[k : k + 1])
+        if not _converged(Tracked(path.targets[w0 + k : w0 + k + 1], cfg[k : k + 1], info[k : k + 1], path.start, path.params))[0]:
+            return None
+    return cfg, info
+
+
+def _blob(robot: Robot) -> np.ndarray:
+    from ._compiled import arrays_of
+
+    blob: np.ndarray = arrays_of(robot).blob
+    return blob
