@@ -211,18 +211,23 @@ def _actuation(res: dict[str, Any]) -> list[str]:
 def _path(res: dict[str, Any]) -> list[str]:
     L = ["### Following a path (`fabrikc.solve_path`)\n",
          "Smooth paths through random configurations (bending vectors and lengths interpolated, about 1 % of their ranges apart), "
-         "from the path's first configuration, every waypoint from the previous solution in one compiled loop (the tracker: the nearest solution, bends pulled towards straight in proportion to the target's motion). Step: the change "
+         "from the path's first configuration. The tracker: every waypoint from the previous solution in one compiled loop (the "
+         "nearest solution, bends pulled towards straight in proportion to the target's motion). `solve_path` (its default) then "
+         "looks ahead: where the tracked solution stepped over 2.5× the path's median step, the branch after that place, tracked "
+         "backwards, is blended in over the waypoints before it (`fabrikc._replan`). Step: the change "
          "between consecutive solutions, L∞ in range-normalized bend-vector coordinates, against the path's own largest. Time: the "
-         "loop's wall time per waypoint (median of 5 runs, the call's Python around it included), and each waypoint's own time "
-         "inside the same compiled loop (a monotonic clock read around each waypoint's solve; the median of 5 runs of the path): "
-         "its median and p99 over the path. Goals: "
+         "call's wall time per waypoint, with the look-ahead and by the tracker alone (`lookahead=False`), taking turns (median of "
+         "5 runs, the call's Python included), and each waypoint's own time inside the tracker's compiled loop (a monotonic clock "
+         "read around each waypoint's solve; the median of 5 runs of the path): its median and p99 over the path. Goals: "
          "every waypoint solved, no jump, largest step at most 2× the path's own, at most 10 µs median per waypoint.\n",
-         "| robot | waypoints | success | jumps | largest step | path's own | ratio | loop µs per waypoint | median µs | p99 µs |",
-         "|---|---|---|---|---|---|---|---|---|---|"]
+         "| robot | waypoints | success | jumps | largest step | path's own | ratio | tracker alone: ratio | µs per waypoint | tracker alone: µs per waypoint | median µs | p99 µs |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for key, e in res["path"].items():
         each = f"{e['us_median']:.1f} | {e['us_p99']:.1f}" if "us_median" in e else "– | –"
+        alone = f"{e['tracker_step_ratio']:.2f}" if "tracker_step_ratio" in e else "–"
+        alone_us = f"{e['tracker_us_per_waypoint']:.1f}" if "tracker_us_per_waypoint" in e else "–"
         L.append(f"| {key} | {e['waypoints']} | {e['success']:.4f} | {e['jumps']} | {e['largest_step']:.4f} | {e['path_largest_step']:.4f} | "
-                 f"{e['step_ratio']:.2f} | {e['us_per_waypoint']:.1f} | {each} |")
+                 f"{e['step_ratio']:.2f} | {alone} | {e['us_per_waypoint']:.1f} | {alone_us} | {each} |")
     return L + [""]
 
 
@@ -230,16 +235,25 @@ def _path_spread(res: dict[str, Any]) -> list[str]:
     rows = res["path_spread"]
     first = next(iter(rows.values()))
     L = [f"Not one path but {first['paths']} per robot (the same generator and spacing, seeds 1–{first['paths']}, "
-         f"{first['waypoints']} waypoints each), untimed: the paths within the step goal, the paths that flag a jump, "
-         "success over all their waypoints, and each path's largest step over its own; then paths ten times finer "
-         "(0.1 % of the ranges apart, as a 1 kHz loop sees a slow motion, seeds 1–4, 2000 waypoints each).\n",
-         "| robot | paths within 2× | paths with a jump | success | ratios (sorted) | finer: within 2× | finer: ratios |",
-         "|---|---|---|---|---|---|---|"]
+         f"{first['waypoints']} waypoints each), untimed, by `solve_path` and by the tracker alone: the paths within the step goal, "
+         "the paths that flag a jump, success over all their waypoints, and each path's largest step over its own; then "
+         f"{first.get('held_out', 0)} paths of seeds held out from the choice of the look-ahead's constants (seeds 37–"
+         f"{36 + first.get('held_out', 0)}; the constants were chosen on seeds 1–36); then paths ten times finer (0.1 % of the "
+         "ranges apart, as a 1 kHz loop sees a slow motion, seeds 1–4, 2000 waypoints each).\n",
+         "| robot | paths within 2× | tracker alone | paths with a jump | tracker alone | success | ratios (sorted) | held out: within 2× | tracker alone | with a jump | tracker alone | success | finer: within 2× | finer: ratios |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for key, e in rows.items():
         ratios = ", ".join(f"{r:.2f}" for r in sorted(e["ratios"]))
         slow = e.get("slow_ratios")  # results from before the finer paths were measured have none
         finer = (f"{e['slow_within_goal']} of {len(slow)}", ", ".join(f"{r:.2f}" for r in sorted(slow))) if slow else ("–", "–")
-        L.append(f"| {key} | {e['within_goal']} of {e['paths']} | {e['with_jumps']} | {e['success']:.4f} | {ratios} | {finer[0]} | {finer[1]} |")
+        if "held_out" in e:
+            held = (f"{e['held_out_within_goal']} of {e['held_out']} | {e['tracker_held_out_within_goal']} | {e['held_out_with_jumps']} | "
+                    f"{e['tracker_held_out_with_jumps']} | {e['held_out_success']:.4f}")
+            alone = (str(e["tracker_within_goal"]), str(e["tracker_with_jumps"]))
+        else:
+            held, alone = "– | – | – | – | –", ("–", "–")
+        L.append(f"| {key} | {e['within_goal']} of {e['paths']} | {alone[0]} | {e['with_jumps']} | {alone[1]} | {e['success']:.4f} | {ratios} | "
+                 f"{held} | {finer[0]} | {finer[1]} |")
     return L + [""]
 
 

@@ -69,10 +69,13 @@ class PathRow:
     largest_step: float
     path_largest_step: float
     step_ratio: float
-    us_per_waypoint: float
+    us_per_waypoint: float  # solve_path with its look-ahead (the default)
     runs_s: list[float]
     us_median: float
     us_p99: float
+    tracker_step_ratio: float  # solve_path(..., lookahead=False): the tracker alone, as a control loop
+    tracker_us_per_waypoint: float
+    tracker_runs_s: list[float]
 
 
 def _clock():
@@ -142,28 +145,37 @@ def waypoint_times(robot, P, Z, start, rounds=5) -> tuple[np.ndarray, np.ndarray
 
 def bench_path(n_waypoints, report) -> dict[str, PathRow]:
     """Smooth paths (1 % of the ranges apart) solved by ``solve_path`` from the path's first
-    configuration: success (independent check), jumps (every one false: the path is smooth),
-    the largest step against the path's own, the time per waypoint of the compiled loop over
-    the whole path (total time / waypoints, median of 5 runs), and each waypoint's own time
-    in that loop (:func:`waypoint_times`: its median and p99 over the path)."""
+    configuration, with its look-ahead (the default) and by the tracker alone
+    (``lookahead=False``), taking turns: success (independent check), jumps (every one false:
+    the path is smooth), the largest step against the path's own, the time per waypoint of the
+    whole call (total time / waypoints, median of 5 runs), and each waypoint's own time in the
+    tracker's compiled loop (:func:`waypoint_times`: its median and p99 over the path)."""
     out = {}
     for name, robot in _robots().items():
         cfgs = smooth_path(robot, n_waypoints, 100, np.random.default_rng(19))
         P, Z = _tip_poses(robot, cfgs)
-        run = interleave({name: lambda r=robot, p=P, z=Z, c=cfgs: fabrikc.solve_path(r, p, z, initial=c[0])}, rounds=5,
-                         warm=lambda _m, r=robot, p=P, z=Z: fabrikc.solve_path(r, p[:4], z[:4]))[name]
-        res = run.result
+        runs = interleave({"planned": lambda r=robot, p=P, z=Z, c=cfgs: fabrikc.solve_path(r, p, z, initial=c[0]),
+                           "tracker": lambda r=robot, p=P, z=Z, c=cfgs: fabrikc.solve_path(r, p, z, initial=c[0], lookahead=False)}, rounds=5,
+                          warm=lambda _m, r=robot, p=P, z=Z: fabrikc.solve_path(r, p[:4], z[:4]))
+        res, alone = runs["planned"].result, runs["tracker"].result
         ok = verified(robot, res.configurations, P, Z)
         own = float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())
         each, timed_cfgs = waypoint_times(robot, P, Z, cfgs[0])
-        if not np.array_equal(timed_cfgs, res.configurations):
-            raise RuntimeError(f"path {name}: the timed loop's solutions differ from solve_path's")
+        if not np.array_equal(timed_cfgs, alone.configurations):
+            raise RuntimeError(f"path {name}: the timed loop's solutions differ from the tracker's")
         row = PathRow(len(P), float(ok.mean()), int(res.jump.sum()), float(res.step.max()), own, float(res.step.max()) / own,
-                      1e6 * run.median_s / len(P), run.runs_s, float(np.median(each)), float(np.percentile(each, 99)))
+                      1e6 * runs["planned"].median_s / len(P), runs["planned"].runs_s, float(np.median(each)), float(np.percentile(each, 99)),
+                      float(alone.step.max()) / own, 1e6 * runs["tracker"].median_s / len(P), runs["tracker"].runs_s)
         out[name] = row
-        report(f"path {name}: success {row.success:.4f}, jumps {row.jumps}, step ratio {row.step_ratio:.2f}, "
-               f"{row.us_per_waypoint:.1f} us/waypoint (loop), median {row.us_median:.1f}, p99 {row.us_p99:.1f}")
+        report(f"path {name}: success {row.success:.4f}, jumps {row.jumps}, step ratio {row.step_ratio:.2f} (tracker alone "
+               f"{row.tracker_step_ratio:.2f}), {row.us_per_waypoint:.1f} us/waypoint (tracker alone {row.tracker_us_per_waypoint:.1f}), "
+               f"median {row.us_median:.1f}, p99 {row.us_p99:.1f}")
     return out
+
+
+def _robots() -> dict[str, fabrikc.Robot]:
+    return {"case1": fabrikc.load_robot(EXAMPLES / "case1.toml"), "case2": fabrikc.load_robot(EXAMPLES / "case2.toml"),
+            "five-segment": five_segment_arm(), "nine-tendon": nine_tendon_arm()}
 
 
 @dataclass(frozen=True)
@@ -176,41 +188,74 @@ class PathSpread:
     ratios: list[float]  # largest step over the path's own, per path
     slow_ratios: list[float]  # the same for paths ten times finer (0.1 % apart), as a 1 kHz loop sees them
     slow_within_goal: int
+    tracker_within_goal: int  # the same paths by the tracker alone (lookahead=False)
+    tracker_with_jumps: int
+    held_out: int  # paths of seeds HELD_OUT, not looked at when the look-ahead's constants were chosen
+    held_out_within_goal: int
+    held_out_with_jumps: int
+    held_out_success: float
+    tracker_held_out_within_goal: int
+    tracker_held_out_with_jumps: int
 
 
-def _robots() -> dict[str, fabrikc.Robot]:
-    return {"case1": fabrikc.load_robot(EXAMPLES / "case1.toml"), "case2": fabrikc.load_robot(EXAMPLES / "case2.toml"),
-            "five-segment": five_segment_arm(), "nine-tendon": nine_tendon_arm()}
+@dataclass(frozen=True)
+class _Spread:
+    within_goal: int
+    with_jumps: int
+    ratios: list[float]
+    success: float
+    tracker_within_goal: int
+    tracker_with_jumps: int
+
+
+def _spread(robot, seeds, n_waypoints) -> _Spread:
+    """Paths of ``seeds`` by solve_path and by the tracker alone: within 2x, with a jump, the
+    ratios and success (independent check) of solve_path's."""
+    ratios, jumps, ok, count, alone, alone_jumps = [], 0, 0, 0, 0, 0
+    for seed in seeds:
+        cfgs = smooth_path(robot, n_waypoints, 100, np.random.default_rng(seed))
+        res, P, Z, ratio = _followed(robot, cfgs)
+        tracked, _P, _Z, tracked_ratio = _followed(robot, cfgs, lookahead=False)
+        ratios.append(ratio)
+        jumps += bool(res.jump.any())
+        ok += int(verified(robot, res.configurations, P, Z).sum())
+        count += len(P)
+        alone += tracked_ratio <= 2.0
+        alone_jumps += bool(tracked.jump.any())
+    return _Spread(sum(r <= 2.0 for r in ratios), jumps, ratios, ok / max(count, 1), alone, alone_jumps)
 
 
 def bench_path_spread(n_waypoints, seeds, report) -> dict[str, PathSpread]:
     """Not one path but ``seeds`` of them per robot (seeds 1.., the bench's generator and
     spacing), untimed: how many keep the step goal, how many flag a jump, and success over
-    all their waypoints (independent check)."""
+    all their waypoints (independent check); by solve_path and by the tracker alone; the
+    same over the HELD_OUT seeds; and paths ten times finer."""
     out = {}
     for name, robot in _robots().items():
-        ratios, jumps, ok, count = [], 0, 0, 0
-        for seed in range(1, seeds + 1):
-            res, P, Z, ratio = _followed(robot, smooth_path(robot, n_waypoints, 100, np.random.default_rng(seed)))
-            ratios.append(ratio)
-            jumps += bool(res.jump.any())
-            ok += int(verified(robot, res.configurations, P, Z).sum())
-            count += len(P)
+        bench = _spread(robot, range(1, seeds + 1), n_waypoints)
+        held = _spread(robot, HELD_OUT if seeds >= 12 else HELD_OUT[:4], n_waypoints)
         slow = [_followed(robot, smooth_path(robot, 3, 1000, np.random.default_rng(seed)))[3] for seed in range(1, SLOW_PATHS + 1)]
-        row = PathSpread(seeds, len(P), ok / count, sum(r <= 2.0 for r in ratios), jumps, ratios, slow, sum(r <= 2.0 for r in slow))
+        row = PathSpread(seeds, n_waypoints * 100 - 100, bench.success, bench.within_goal, bench.with_jumps, bench.ratios, slow,
+                         sum(r <= 2.0 for r in slow), bench.tracker_within_goal, bench.tracker_with_jumps,
+                         len(held.ratios), held.within_goal, held.with_jumps, held.success, held.tracker_within_goal, held.tracker_with_jumps)
         out[name] = row
-        report(f"path spread {name}: {row.within_goal}/{seeds} paths within 2x, {row.with_jumps} with a jump, success {row.success:.4f}; "
+        report(f"path spread {name}: {row.within_goal}/{seeds} paths within 2x (tracker alone {row.tracker_within_goal}), "
+               f"{row.with_jumps} with a jump, success {row.success:.4f}; held out: {row.held_out_within_goal}/{row.held_out} "
+               f"(tracker alone {row.tracker_held_out_within_goal}), {row.held_out_with_jumps} with a jump; "
                f"ten times finer: {row.slow_within_goal}/{SLOW_PATHS} within 2x")
     return out
 
 
 #: Paths ten times finer per robot in ``bench_path_spread`` (2000 waypoints each).
 SLOW_PATHS = 4
+#: Seeds of paths held out from the choice of the look-ahead's constants (``fabrikc._replan``:
+#: chosen on seeds 1-36).
+HELD_OUT = range(37, 85)
 
 
-def _followed(robot, cfgs):
+def _followed(robot, cfgs, lookahead=True):
     """``solve_path`` along the poses of configurations ``cfgs`` (N, n, 3), from the first of
     them: (its PathResult, the poses P, Z (N, 3) each, its largest step over the path's own)."""
     P, Z = _tip_poses(robot, cfgs)
-    res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
+    res = fabrikc.solve_path(robot, P, Z, initial=cfgs[0], lookahead=lookahead)
     return res, P, Z, float(res.step.max()) / float(fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max())
