@@ -263,7 +263,7 @@ def test_a_path_among_obstacles_stays_clear():
     for k in np.flatnonzero(path.converged):
         assert sampled_clearance(robot, path.configuration(k), scene.obstacles) >= path.clearance[k, 0] - 1e-12 >= -1e-12
     assert not path.in_collision[path.converged].any()
-    blind = fabrikc.solve_path(robot, P, Z, tol=1e-5)
+    blind = fabrikc.solve_path(robot, P, Z, tol=1e-5, lookahead=False)  # among obstacles the path is the tracker's (no look-ahead)
     assert path.clearance.shape == (len(P), 4) and blind.clearance is None
     blind_clear = np.array([fabrikc.clearance(robot, blind.configuration(k), scene).distance >= 0 for k in range(len(P))])
     first_hit = int(np.argmin(blind_clear)) if not blind_clear.all() else len(P)
