@@ -12,7 +12,8 @@ known, the change of branch can be spread over the waypoints before it:
    event, as far back as it goes smoothly;
 2. over a window before the event, each waypoint is solved from a blend of the two branches'
    solutions (bend-vector coordinates, ``_steps``; the weight of the later branch rising
-   smoothly from 0 to 1), which lands on the solution nearest the blend (``rows.solve_rows``);
+   smoothly from 0 to 1) by damped least squares, which goes to a solution near the blend
+   (the reaching phases would move a blend far from the target a long way; ``rows.solve_rows``);
 3. the plan replaces the tracked waypoints if it lowers the largest step there. Windows of
    FIRST_WINDOW, twice that, ... waypoints are tried, up to as far back as the later branch
    goes; the first that keeps every step under the event threshold is kept, else the best.
@@ -28,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._core.layout import Info, N_INFO, Param
+from ._core.layout import Info, MethodCode, N_INFO, Param
 from ._core.rows import solve_chain, solve_rows
 from ._model import Robot
 from ._options import is_converged
@@ -231,10 +232,10 @@ def _later_branch(robot: Robot, path: Tracked, span: tuple[int, int], limit: flo
 
 
 def _blend(robot: Robot, path: Tracked, window: tuple[int, int], later: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """Waypoints w0..a-1 solved from blends of the tracked solutions and the later branch's
-    (``later``, (a - w0, n, 3)), the later one's weight rising smoothly to 1: (configurations,
-    infos). A blend whose solve does not converge is tracked from the waypoint before it
-    instead; None if that does not converge either."""
+    """Waypoints w0..a-1 solved by damped least squares from blends of the tracked solutions
+    and the later branch's (``later``, (a - w0, n, 3)), the later one's weight rising smoothly
+    to 1: (configurations, infos). A blend whose solve does not converge is tracked from the
+    waypoint before it instead; None if that does not converge either."""
     w0, a = window
     t = (np.arange(w0, a) - w0 + 1) / (a - w0 + 1)
     weight = (t * t * (3.0 - 2.0 * t))[:, None]
@@ -243,7 +244,9 @@ def _blend(robot: Robot, path: Tracked, window: tuple[int, int], later: np.ndarr
     starts = np.ascontiguousarray(from_bend_coordinates(robot, mixed, tracked))
     cfg = np.empty(tracked.shape)
     info = np.empty((a - w0, N_INFO))
-    solve_rows(_blob(robot), np.ascontiguousarray(path.targets[w0:a]), starts, path.params, cfg, info)
+    nearest = path.params.copy()
+    nearest[Param.METHOD] = MethodCode.DLS.value
+    solve_rows(_blob(robot), np.ascontiguousarray(path.targets[w0:a]), starts, nearest, cfg, info)
     blended = Tracked(path.targets[w0:a], cfg, info, path.start, path.params)
     for k in np.flatnonzero(~_converged(blended)):
         previous = cfg[k - 1] if k else path.cfg[w0 - 1]
