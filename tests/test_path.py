@@ -292,3 +292,19 @@ def test_bend_coordinates_are_undone_by_from_bend_coordinates(seed):
     bent = cfg[..., 0] > 0
     assert np.allclose(np.cos(back[..., 1][bent] - cfg[..., 1][bent]), 1.0, atol=1e-12)
     assert np.array_equal(back[0, 1, 1], cfg[0, 1, 1])
+
+
+def test_a_slide_that_runs_to_the_paths_end_is_joined_to_another_solution_of_its_last_waypoint(case1):
+    """A path ten times finer (seed 11) whose tracked solution slides along a limit over its
+    last waypoints (10x its own largest step): there is no solution after the slide to track
+    back from, so the later branch is tracked back from another solution of the last
+    waypoint (solve_all's, nearest the shape before the slide)."""
+    cfgs, P, Z = smooth_path(case1, 3, 1000, np.random.default_rng(11))
+    own = fabrikc.step_sizes(case1, cfgs[:-1], cfgs[1:]).max()
+    alone = fabrikc.solve_path(case1, P, Z, initial=cfgs[0], lookahead=False)
+    planned = fabrikc.solve_path(case1, P, Z, initial=cfgs[0])
+    assert alone.step[-10:].max() > 4 * own
+    assert planned.converged.all() and not planned.jump.any() and planned.step.max() <= 2 * own
+    p, z = tip_poses(case1, planned.configurations)
+    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
+    assert fabrikc.step_sizes(case1, alone.configurations[-1], planned.configurations[-1]) > 10 * own

@@ -9,7 +9,9 @@ known, the change of branch can be spread over the waypoints before it:
 
 1. the path is tracked backwards, from a solution after the event, over the waypoints before
    it (``rows.solve_chain`` on them in reverse order): the branch the robot is on after the
-   event, as far back as it goes smoothly;
+   event, as far back as it goes smoothly (an event that runs to the path's end has no
+   solution after it: the branch is tracked back from other solutions of the last waypoint,
+   ``solve_all``'s);
 2. over a window before the event, each waypoint is solved from a blend of the two branches'
    solutions (bend-vector coordinates, ``_steps``; the weight of the later branch rising
    smoothly from 0 to 1) by damped least squares, which goes to a solution near the blend
@@ -54,6 +56,10 @@ BACK = 512
 FIRST_WINDOW = 8
 #: Events examined per path (each costs a few backward tracks and blends).
 MAX_EVENTS = 32
+#: An event at the path's end: the solutions of the last waypoint asked of ``solve_all``, and
+#: how many of those on another branch are tracked back from.
+END_SOLUTIONS = 8
+END_TRIES = 3
 
 
 class Tracked(NamedTuple):
@@ -88,7 +94,7 @@ def replan(robot: Robot, path: Tracked) -> int:
         while b + 1 < n and step[b + 1] > threshold:
             b += 1
         tried[a : b + 1] = True
-        if a >= 2 and b + 1 < n and ok[b + 1]:
+        if a >= 2 and (b + 1 >= n or ok[b + 1]):
             replaced += _plan_event(robot, path, (a, b), threshold)
     return replaced
 
@@ -116,14 +122,20 @@ def _converged(path: Tracked) -> np.ndarray:
 
 def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: float) -> int:
     """The best plan around the event (waypoints a..b) written into the path if it lowers the
-    largest step there; returns the waypoints replaced."""
+    largest step there; returns the waypoints replaced. An event that runs to the path's end
+    has no solution after it: the later branch is tracked back from other solutions of the
+    last waypoint (:func:`_other_ends`)."""
     a, b = event
-    best: tuple[float, int, np.ndarray, np.ndarray] | None = None  # (largest step, first waypoint, cfg, info)
-    for later in LATER:
-        e = b + later
-        if e >= path.cfg.shape[0]:
-            break
-        plan = _plan_from(robot, path, (a, e), threshold)
+    n = path.cfg.shape[0]
+    ends: list[tuple[int, tuple[np.ndarray, np.ndarray] | None]] = [(b + later, None) for later in LATER if b + later < n]
+    if b + 1 >= n:
+        ends = [(n - 1, end) for end in _other_ends(robot, path, a, threshold)]
+    best = None
+    for e, end in ends:
+        view = path if end is None else path._replace(cfg=_with_row(path.cfg, e, end[0]))
+        plan = _plan_from(robot, view, (a, e), threshold)
+        if plan is not None and end is not None:
+            plan = (plan[0], plan[1], np.concatenate([plan[2], end[0][None]]), np.concatenate([plan[3], end[1][None]]))
         if plan is not None and (best is None or plan[0] < best[0]):
             best = plan
         if best is not None and best[0] <= threshold:
@@ -137,6 +149,36 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
     path.cfg[w0:e] = cfg
     path.info[w0:e] = info
     return e - w0
+
+
+def _with_row(cfg: np.ndarray, k: int, row: np.ndarray) -> np.ndarray:
+    out = cfg.copy()
+    out[k] = row
+    return out
+
+
+def _other_ends(robot: Robot, path: Tracked, a: int, threshold: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Up to END_TRIES solutions of the last waypoint (``solve_all``, nearest first to the
+    solution before the event at a) that differ from the tracked one by more than the
+    threshold: (configuration (n, 3), info (N_INFO,)), each verified by a solve from itself."""
+    from ._orientation import row_target
+    from ._solve_all import solve_all
+
+    last = path.targets[-1]
+    direction, orientation = row_target(last, int(path.params[Param.HAS_DIR]))
+    found = solve_all(robot, last[:3], direction, orientation=orientation, initial=path.cfg[a - 1], max_solutions=END_SOLUTIONS,
+                      tol=float(path.params[Param.TOL])).configurations
+    other = [c for c in found if step_sizes(robot, path.cfg[-1], c) > threshold][:END_TRIES]
+    if not other:
+        return []
+    starts = np.ascontiguousarray(np.array(other))
+    cfg = np.empty(starts.shape)
+    info = np.empty((len(other), N_INFO))
+    nearest = path.params.copy()
+    nearest[Param.METHOD] = MethodCode.DLS.value
+    solve_rows(_blob(robot), np.ascontiguousarray(np.repeat(last[None], len(other), axis=0)), starts, nearest, cfg, info)
+    ok = _converged(Tracked(np.repeat(last[None], len(other), axis=0), cfg, info, path.start, path.params))
+    return [(cfg[k], info[k]) for k in np.flatnonzero(ok)]
 
 
 class Branch(NamedTuple):
