@@ -308,3 +308,21 @@ def test_a_slide_that_runs_to_the_paths_end_is_joined_to_another_solution_of_its
     p, z = tip_poses(case1, planned.configurations)
     assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
     assert fabrikc.step_sizes(case1, alone.configurations[-1], planned.configurations[-1]) > 10 * own
+
+
+def test_a_full_pose_path_is_planned_again_too():
+    """Full-pose waypoints on the five-segment arm (seed 3): the tracker alone steps over 3x
+    the path's own largest step; with the look-ahead (its blends solved by FABRIKc, the roll
+    met) within 2x, every waypoint's frame checked by the reference kinematics."""
+    from benchmarks._reference import rotation_angles, tip_frames
+
+    arm = fabrikc.Robot(tuple(fabrikc.Segment.continuum(length, 90.0) for length in (60.0, 50.0, 40.0, 30.0, 20.0)))
+    cfgs, _P, _Z = smooth_path(arm, 11, 100, np.random.default_rng(3))
+    p, frames = tip_frames(arm, cfgs)
+    own = fabrikc.step_sizes(arm, cfgs[:-1], cfgs[1:]).max()
+    alone = fabrikc.solve_path(arm, p, orientations=frames, initial=cfgs[0], lookahead=False)
+    planned = fabrikc.solve_path(arm, p, orientations=frames, initial=cfgs[0])
+    assert alone.step.max() > 3 * own
+    assert planned.converged.all() and planned.step.max() <= 2 * own
+    q, got = tip_frames(arm, planned.configurations)
+    assert np.abs(q - p).max() <= 1e-3 and rotation_angles(got, frames).max() <= 1e-6

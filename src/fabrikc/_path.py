@@ -1,10 +1,12 @@
 """Following a path: every waypoint solved from the previous solution, as a control loop does.
 
 The waypoints are solved in order in one compiled loop (``_core.rows.solve_chain``); each
-starts from the last converged solution before it. The change between consecutive solutions
-is measured in range-normalized bend-vector coordinates (:func:`step_sizes`), and a change
-larger than ``max_step`` is reported as a jump: the solution branch the robot was on ended
-there, and following the path means a sudden change of shape.
+starts from the last converged solution before it. With the look-ahead (``_replan``), the
+stretch before a large step is then solved again from blends of two branches. The change
+between consecutive solutions is measured in range-normalized bend-vector coordinates
+(:func:`step_sizes`), and a change larger than ``max_step`` is reported as a jump: the
+solution branch the robot was on ended there, and following the path means a sudden change
+of shape.
 """
 
 from __future__ import annotations
@@ -74,7 +76,8 @@ def solve_path(
     orientations: npt.ArrayLike | None = None,
     lookahead: bool = True,
 ) -> PathResult:
-    """Solve the waypoints of a path in order, each from the last converged solution before it.
+    """Solve the waypoints of a path in order, each from the last converged solution before it
+    (then, with ``lookahead``, again where the solution had to change branch).
 
     With method ``"fabrikc"`` a waypoint goes to the nearest solution, its bends pulled
     towards straight in proportion to the target's motion so that they keep away from their
@@ -199,8 +202,9 @@ def _blind_prefix(robot: Robot, targets: np.ndarray, initial: Any, params: np.nd
 
 
 def _previous(cfg: np.ndarray, converged: np.ndarray, start: np.ndarray, has_start: bool) -> np.ndarray:
-    """The configuration each waypoint started from: the last converged solution before it,
-    else the start (a waypoint with neither compares with itself: no step)."""
+    """The configuration each waypoint's step is measured from: the last converged solution
+    before it (the one it started from, but where the look-ahead solved it again), else the
+    start (a waypoint with neither compares with itself: no step)."""
     n = cfg.shape[0]
     last = np.maximum.accumulate(np.where(converged, np.arange(n), -1)) if n else np.zeros(0, dtype=np.int64)
     prev = np.concatenate([[-1], last[:-1]]).astype(np.int64) if n else last

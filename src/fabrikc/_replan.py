@@ -15,7 +15,8 @@ known, the change of branch can be spread over the waypoints before it:
 2. over a window before the event, each waypoint is solved from a blend of the two branches'
    solutions (bend-vector coordinates, ``_steps``; the weight of the later branch rising
    smoothly from 0 to 1) by damped least squares, which goes to a solution near the blend
-   (the reaching phases would move a blend far from the target a long way; ``rows.solve_rows``);
+   (the reaching phases would move a blend far from the target a long way; a full pose, whose
+   roll the baseline does not meet, by FABRIKc; ``rows.solve_rows``);
 3. the plan replaces the tracked waypoints if it lowers the largest step there. Windows of
    FIRST_WINDOW, twice that, ... waypoints are tried, up to as far back as the later branch
    goes; the first that keeps every step under the event threshold is kept, else the best.
@@ -31,7 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._core.layout import Info, MethodCode, N_INFO, Param
+from ._core.layout import Info, MethodCode, N_INFO, Param, TargetKind
+from ._errors import InputError
 from ._core.rows import solve_chain, solve_rows
 from ._model import Robot
 from ._options import is_converged
@@ -87,7 +89,7 @@ def replan(robot: Robot, path: Tracked) -> int:
         step = _steps(robot, path)
         threshold = EVENT_FACTOR * float(np.median(step[moving]))
         ok = _converged(path)
-        candidates = np.flatnonzero((step > threshold) & ~tried & ok)
+        candidates = np.flatnonzero((step > threshold) & ~tried & ok & moving)  # not the first waypoint's step from the start
         if candidates.size == 0 or not threshold > 0:
             break
         a = b = int(candidates[0])
@@ -127,7 +129,8 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
     last waypoint (:func:`_other_ends`)."""
     a, b = event
     n = path.cfg.shape[0]
-    ends: list[tuple[int, tuple[np.ndarray, np.ndarray] | None]] = [(b + later, None) for later in LATER if b + later < n]
+    ok = _converged(path)
+    ends: list[tuple[int, tuple[np.ndarray, np.ndarray] | None]] = [(b + later, None) for later in LATER if b + later < n and ok[b + later]]
     if b + 1 >= n:
         ends = [(n - 1, end) for end in _other_ends(robot, path, a, threshold)]
     best = None
@@ -166,17 +169,18 @@ def _other_ends(robot: Robot, path: Tracked, a: int, threshold: float) -> list[t
 
     last = path.targets[-1]
     direction, orientation = row_target(last, int(path.params[Param.HAS_DIR]))
-    found = solve_all(robot, last[:3], direction, orientation=orientation, initial=path.cfg[a - 1], max_solutions=END_SOLUTIONS,
-                      tol=float(path.params[Param.TOL])).configurations
+    try:
+        found = solve_all(robot, last[:3], direction, orientation=orientation, initial=path.cfg[a - 1], max_solutions=END_SOLUTIONS,
+                          tol=float(path.params[Param.TOL])).configurations
+    except InputError:  # a robot solve_all does not take (too many variables for its starts): no other ends
+        return []
     other = [c for c in found if step_sizes(robot, path.cfg[-1], c) > threshold][:END_TRIES]
     if not other:
         return []
     starts = np.ascontiguousarray(np.array(other))
     cfg = np.empty(starts.shape)
     info = np.empty((len(other), N_INFO))
-    nearest = path.params.copy()
-    nearest[Param.METHOD] = MethodCode.DLS.value
-    solve_rows(_blob(robot), np.ascontiguousarray(np.repeat(last[None], len(other), axis=0)), starts, nearest, cfg, info)
+    solve_rows(_blob(robot), np.ascontiguousarray(np.repeat(last[None], len(other), axis=0)), starts, _nearest(path.params), cfg, info)
     ok = _converged(Tracked(np.repeat(last[None], len(other), axis=0), cfg, info, path.start, path.params))
     return [(cfg[k], info[k]) for k in np.flatnonzero(ok)]
 
@@ -260,7 +264,7 @@ def _later_branch(robot: Robot, path: Tracked, span: tuple[int, int], limit: flo
     rows = np.ascontiguousarray(path.targets[lo:top][::-1])
     cfg = np.empty((rows.shape[0], *path.cfg.shape[1:]))
     info = np.empty((rows.shape[0], N_INFO))
-    solve_chain(_blob(robot), rows, np.ascontiguousarray(start), path.params, cfg, info)
+    solve_chain(_blob(robot), rows, _frozen(start), path.params, cfg, info)
     back = Tracked(rows, cfg, info, start, path.params)
     smooth = _converged(back) & (_steps(robot, back) <= limit)
     count = int(np.argmin(smooth)) if not smooth.all() else smooth.shape[0]
@@ -286,17 +290,32 @@ def _blend(robot: Robot, path: Tracked, window: tuple[int, int], later: np.ndarr
     starts = np.ascontiguousarray(from_bend_coordinates(robot, mixed, tracked))
     cfg = np.empty(tracked.shape)
     info = np.empty((a - w0, N_INFO))
-    nearest = path.params.copy()
-    nearest[Param.METHOD] = MethodCode.DLS.value
-    solve_rows(_blob(robot), np.ascontiguousarray(path.targets[w0:a]), starts, nearest, cfg, info)
+    solve_rows(_blob(robot), np.ascontiguousarray(path.targets[w0:a]), starts, _nearest(path.params), cfg, info)
     blended = Tracked(path.targets[w0:a], cfg, info, path.start, path.params)
     for k in np.flatnonzero(~_converged(blended)):
         previous = cfg[k - 1] if k else path.cfg[w0 - 1]
-        solve_chain(_blob(robot), np.ascontiguousarray(path.targets[w0 + k : w0 + k + 1]), np.ascontiguousarray(previous), path.params,
+        solve_chain(_blob(robot), np.ascontiguousarray(path.targets[w0 + k : w0 + k + 1]), _frozen(previous), path.params,
                     cfg[k : k + 1], info[k : k + 1])
         if not _converged(Tracked(path.targets[w0 + k : w0 + k + 1], cfg[k : k + 1], info[k : k + 1], path.start, path.params))[0]:
             return None
     return cfg, info
+
+
+def _nearest(params: np.ndarray) -> np.ndarray:
+    """The params of a blend's solve: damped least squares, which goes to a solution near its
+    start; FABRIKc for a full pose (the baseline does not meet the roll)."""
+    nearest = params.copy()
+    if int(params[Param.HAS_DIR]) != TargetKind.POSE.value:
+        nearest[Param.METHOD] = MethodCode.DLS.value
+    return nearest
+
+
+def _frozen(start: np.ndarray) -> np.ndarray:
+    """A read-only C-ordered copy of a start (n, 3): ``solve_chain`` is compiled for the
+    read-only starts ``_solver.initial_array`` gives (a writable one would compile it again)."""
+    out = np.array(start, dtype=np.float64, order="C")
+    out.setflags(write=False)
+    return out
 
 
 def _blob(robot: Robot) -> np.ndarray:
