@@ -95,10 +95,8 @@ def _timed_loop():
     (about 30 ns a reading): each waypoint's own time inside the loop. Compiled once, here only."""
     import numba
 
-    from fabrikc._core.entry import path_space
     from fabrikc._core.layout import read_blob
-    from fabrikc._core.problem import Outputs
-    from fabrikc._core.rows import chain_row
+    from fabrikc._core.rows import chain_row, path_loop
 
     clock = _clock()
     monotonic = 1  # CLOCK_MONOTONIC
@@ -106,17 +104,12 @@ def _timed_loop():
     @numba.njit(error_model="numpy")
     def loop(blob, targets, start, params, cfg_out, info_out, ns):
         base, table = read_blob(blob)
-        hist = np.empty(0)
-        trace = np.empty((0, 1))
-        steps = np.empty((0, table.shape[0], 3))
-        current = start.copy()
-        given = params.copy()
+        state = path_loop(table, start, params)
         now = np.zeros(2, dtype=np.int64)
-        space = path_space(table)
         for j in range(targets.shape[0]):
             clock(monotonic, now.ctypes.data)
             t0 = now[0] * 1_000_000_000 + now[1]
-            chain_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], space)
+            chain_row(table, base, targets[j], state, cfg_out[j], info_out[j])
             clock(monotonic, now.ctypes.data)
             ns[j] = now[0] * 1_000_000_000 + now[1] - t0
 

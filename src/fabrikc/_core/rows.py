@@ -29,7 +29,7 @@ from .problem import Outputs
 
 Array = np.ndarray
 
-__all__ = ["solve_rows", "solve_range", "solve_many", "solve_chain", "chain_row", "RANGE_SIGNATURE", "MANY_SIGNATURE", "ROW_CHUNK"]
+__all__ = ["solve_rows", "solve_range", "solve_many", "solve_chain", "chain_row", "path_loop", "PathLoop", "RANGE_SIGNATURE", "MANY_SIGNATURE", "ROW_CHUNK"]
 
 #: The most rows per call of :func:`solve_range` (each call sets up its empty outputs once);
 #: fewer when that would leave a thread without rows (``solve_all``'s rounds of 16).
@@ -125,22 +125,36 @@ def solve_chain(blob: Array, targets: Array, start: Array, params: Array, cfg_ou
     info_out (N, N_INFO), each from the last converged solution before it (until one
     converges, from start (n, 3) as params say), as a control loop follows it."""
     base, table = read_blob(blob)
-    hist = np.empty(0)
-    trace = np.empty((0, 1))
-    steps = np.empty((0, table.shape[0], 3))
-    current = start.copy()
-    given = params.copy()
-    ts = path_space(table)
+    loop = path_loop(table, start, params)
     for j in range(targets.shape[0]):
-        chain_row(table, base, targets[j], current, given, Outputs(cfg_out[j], hist, trace, steps), info_out[j], ts)
+        chain_row(table, base, targets[j], loop, cfg_out[j], info_out[j])
+
+
+class PathLoop(NamedTuple):
+    """A path's loop as it goes: a waypoint's empty records (history, trace, steps), the last
+    converged solution (n, 3), the path's params as they stand (N_PARAMS,), the tracker's space
+    (``entry.path_space``)."""
+
+    hist: Array
+    trace: Array
+    steps: Array
+    current: Array
+    given: Array
+    ts: Any
 
 
 @inlined_kernel
-def chain_row(table, base, target, current, given, out, info, ts):
-    """One waypoint of a path (``entry.path_row``) from ``current`` (n, 3), the last converged
-    solution; where it converges, its solution becomes ``current`` and ``given`` (the path's
-    params, N_PARAMS) no longer asks for the default start."""
-    path_row(table, base, target, current, given, out, info, ts)
-    if info_converged(info, given[Param.TOL]):
-        copy2(current, out.cfg)
-        given[Param.DEFAULT_START] = 0.0
+def path_loop(table, start, params):
+    """The PathLoop of a path from ``start`` (n, 3) by ``params`` (copies of both)."""
+    return PathLoop(np.empty(0), np.empty((0, 1)), np.empty((0, table.shape[0], 3)), start.copy(), params.copy(), path_space(table))
+
+
+@inlined_kernel
+def chain_row(table, base, target, loop, cfg, info):
+    """One waypoint of a path (``entry.path_row``) from ``loop.current``, the last converged
+    solution, into cfg (n, 3) and info (N_INFO,); where it converges, its solution becomes
+    ``loop.current`` and ``loop.given`` no longer asks for the default start."""
+    path_row(table, base, target, loop.current, loop.given, Outputs(cfg, loop.hist, loop.trace, loop.steps), info, loop.ts)
+    if info_converged(info, loop.given[Param.TOL]):
+        copy2(loop.current, cfg)
+        loop.given[Param.DEFAULT_START] = 0.0
