@@ -122,26 +122,18 @@ def solve_path(
     n = targets.shape[0]
     cfg = np.empty((n, robot.n_segments, 3))
     info = np.empty((n, N_INFO))
+    params = pack_params(kind, tol, max_iter, code, False)  # from a solution's start: the tracker's
     if obstacles is not None:
-        tracked = pack_params(kind, tol, max_iter, code, False) if method == "fabrikc" else None
-        clear = _among(robot, targets, (kind, tracked), initial, (obstacles, margin, seeds), {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
+        clear = _among(robot, targets, (kind, params if method == "fabrikc" else None), initial, (obstacles, margin, seeds),
+                       {"tol": tol, "max_iter": max_iter, "method": method}, cfg, info)
         fields = cleared_arrays(cfg, info, tol, clear, margin)
     else:
-        if n:
-            with compile_notice("path solver"):
-                solve_chain(arrays.blob, targets, start, pack_params(kind, tol, max_iter, code, initial is None), cfg, info)
+        path = Tracked(targets, cfg, info, start, params)
+        _tracked(robot, path, initial is None)
         if lookahead and method == "fabrikc":
-            replan(robot, Tracked(targets, cfg, info, start, pack_params(kind, tol, max_iter, code, False)))
+            replan(robot, path)
         fields = batch_arrays(cfg, info, tol)
-    before = _previous(cfg, fields["converged"], start, initial is not None)
-    step = step_sizes(robot, before, cfg)
-    tendon_step = None
-    if robot.has_tendons:
-        tendon_step = np.abs(actuation(robot, cfg).tendons - actuation(robot, before).tendons).max(axis=-1, initial=0.0)
-        tendon_step.setflags(write=False)
-    jump = step > limit
-    for arr in (step, jump):
-        arr.setflags(write=False)
+    step, jump, tendon_step = _changes(robot, cfg, _previous(cfg, fields["converged"], start, initial is not None), limit)
     return PathResult(robot=robot, method=method, has_direction=kind != TargetKind.POSITION.value, step=step, jump=jump, max_step=limit,
                       tendon_step=tendon_step, has_orientation=kind == TargetKind.POSE.value, **fields)
 
@@ -190,15 +182,37 @@ def _blind_prefix(robot: Robot, targets: np.ndarray, initial: Any, params: np.nd
 
     scene, margin = among
     cfg, info, clear = out
-    blind = params.copy()
-    blind[Param.DEFAULT_START] = 1.0 if initial is None else 0.0
-    with compile_notice("path solver"):
-        solve_chain(arrays_of(robot).blob, targets, initial_array(robot, initial), blind, cfg, info)
+    _tracked(robot, Tracked(targets, cfg, info, initial_array(robot, initial), params), initial is None)
     rows = clearance_rows(robot, cfg, scene)
     good = batch_arrays(cfg, info, float(params[Param.TOL]))["converged"] & (rows[:, 0] >= margin)
     first = len(good) if good.all() else int(np.argmin(good))
     clear[:first] = rows[:first]
     return first
+
+
+def _changes(robot: Robot, cfg: np.ndarray, before: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Each waypoint's step from ``before`` (N, n, 3), its jump (step > limit) and, for a
+    tendon robot, its tendon step (None otherwise), read-only."""
+    step = step_sizes(robot, before, cfg)
+    tendon_step = None
+    if robot.has_tendons:
+        tendon_step = np.abs(actuation(robot, cfg).tendons - actuation(robot, before).tendons).max(axis=-1, initial=0.0)
+    jump = step > limit
+    for arr in (step, jump, tendon_step):
+        if arr is not None:
+            arr.setflags(write=False)
+    return step, jump, tendon_step
+
+
+def _tracked(robot: Robot, path: Tracked, from_default: bool) -> None:
+    """The path's waypoints in order by the compiled loop into path.cfg and path.info, each
+    from the last converged solution, the first from path.start (or, ``from_default``, from
+    the default start)."""
+    if path.targets.shape[0]:
+        params = path.params.copy()
+        params[Param.DEFAULT_START] = 1.0 if from_default else 0.0
+        with compile_notice("path solver"):
+            solve_chain(arrays_of(robot).blob, path.targets, path.start, params, path.cfg, path.info)
 
 
 def _previous(cfg: np.ndarray, converged: np.ndarray, start: np.ndarray, has_start: bool) -> np.ndarray:

@@ -34,9 +34,11 @@ import numpy as np
 
 from ._core.layout import Info, MethodCode, N_INFO, Param, TargetKind
 from ._errors import InputError
+from ._compiled import arrays_of
 from ._core.rows import solve_chain, solve_rows
 from ._model import Robot
 from ._options import is_converged
+from ._solver import initial_array
 from ._steps import bend_coordinates, from_bend_coordinates, step_sizes
 
 __all__ = ["replan", "Tracked", "EVENT_FACTOR"]
@@ -180,7 +182,7 @@ def _other_ends(robot: Robot, path: Tracked, a: int, threshold: float) -> list[t
     starts = np.ascontiguousarray(np.array(other))
     cfg = np.empty(starts.shape)
     info = np.empty((len(other), N_INFO))
-    solve_rows(_blob(robot), np.ascontiguousarray(np.repeat(last[None], len(other), axis=0)), starts, _nearest(path.params), cfg, info)
+    solve_rows(arrays_of(robot).blob, np.ascontiguousarray(np.repeat(last[None], len(other), axis=0)), starts, _nearest(path.params), cfg, info)
     ok = _converged(Tracked(np.repeat(last[None], len(other), axis=0), cfg, info, path.start, path.params))
     return [(cfg[k], info[k]) for k in np.flatnonzero(ok)]
 
@@ -264,7 +266,7 @@ def _later_branch(robot: Robot, path: Tracked, span: tuple[int, int], limit: flo
     rows = np.ascontiguousarray(path.targets[lo:top][::-1])
     cfg = np.empty((rows.shape[0], *path.cfg.shape[1:]))
     info = np.empty((rows.shape[0], N_INFO))
-    solve_chain(_blob(robot), rows, _frozen(start), path.params, cfg, info)
+    solve_chain(arrays_of(robot).blob, rows, initial_array(robot, start, check_finite=False), path.params, cfg, info)
     back = Tracked(rows, cfg, info, start, path.params)
     smooth = _converged(back) & (_steps(robot, back) <= limit)
     count = int(np.argmin(smooth)) if not smooth.all() else smooth.shape[0]
@@ -290,11 +292,11 @@ def _blend(robot: Robot, path: Tracked, window: tuple[int, int], later: np.ndarr
     starts = np.ascontiguousarray(from_bend_coordinates(robot, mixed, tracked))
     cfg = np.empty(tracked.shape)
     info = np.empty((a - w0, N_INFO))
-    solve_rows(_blob(robot), np.ascontiguousarray(path.targets[w0:a]), starts, _nearest(path.params), cfg, info)
+    solve_rows(arrays_of(robot).blob, np.ascontiguousarray(path.targets[w0:a]), starts, _nearest(path.params), cfg, info)
     blended = Tracked(path.targets[w0:a], cfg, info, path.start, path.params)
     for k in np.flatnonzero(~_converged(blended)):
         previous = cfg[k - 1] if k else path.cfg[w0 - 1]
-        solve_chain(_blob(robot), np.ascontiguousarray(path.targets[w0 + k : w0 + k + 1]), _frozen(previous), path.params,
+        solve_chain(arrays_of(robot).blob, np.ascontiguousarray(path.targets[w0 + k : w0 + k + 1]), initial_array(robot, previous, check_finite=False), path.params,
                     cfg[k : k + 1], info[k : k + 1])
         if not _converged(Tracked(path.targets[w0 + k : w0 + k + 1], cfg[k : k + 1], info[k : k + 1], path.start, path.params))[0]:
             return None
@@ -308,18 +310,3 @@ def _nearest(params: np.ndarray) -> np.ndarray:
     if int(params[Param.HAS_DIR]) != TargetKind.POSE.value:
         nearest[Param.METHOD] = MethodCode.DLS.value
     return nearest
-
-
-def _frozen(start: np.ndarray) -> np.ndarray:
-    """A read-only C-ordered copy of a start (n, 3): ``solve_chain`` is compiled for the
-    read-only starts ``_solver.initial_array`` gives (a writable one would compile it again)."""
-    out = np.array(start, dtype=np.float64, order="C")
-    out.setflags(write=False)
-    return out
-
-
-def _blob(robot: Robot) -> np.ndarray:
-    from ._compiled import arrays_of
-
-    blob: np.ndarray = arrays_of(robot).blob
-    return blob
