@@ -382,11 +382,11 @@ def clear_batch(robot: Robot, targets: np.ndarray, kind: int, cfg: np.ndarray, i
     the scene by the margin; the other rows that met their target are solved again, one by one, as ``solve(..., obstacles=)`` would (rows replaced in
     place). Returns the clearance rows (N, 4): distance, segment, s, obstacle."""
     from ._core.layout import N_INFO
-    from ._options import is_converged
+    from ._options import converged_rows
 
     obstacles, margin, seeds = among
     scene = as_scene(obstacles, robot.units)
-    met = is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol, info[:, Info.ORI_ERR])
+    met = converged_rows(info, tol)
     clear = clearance_rows(robot, cfg, scene)
     for k in np.flatnonzero(met & (clear[:, 0] < margin)):
         z, orientation = row_target(targets[k], kind)

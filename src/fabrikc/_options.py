@@ -12,7 +12,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from ._core.layout import DIRECTION_TOL, MethodCode
+from ._core.layout import DIRECTION_TOL, Info, MethodCode
 from ._errors import InputError
 
 __all__ = [
@@ -29,6 +29,7 @@ __all__ = [
     "SolveOptions",
     "check_options",
     "is_converged",
+    "converged_rows",
 ]
 
 #: ``"fabrikc"``: limits inside the phases, stall escapes, Gauss–Newton finish (default).
@@ -92,3 +93,8 @@ def is_converged(position_error: Any, direction_error: Any, within_limits: Any, 
     (0 when the target has none), with a full pose the angle of R_tipᵀ R* within it too
     (0 otherwise), and every θ and length inside its limits."""
     return (position_error <= tol) & (direction_error <= DIRECTION_TOL) & (orientation_error <= DIRECTION_TOL) & within_limits
+
+
+def converged_rows(info: np.ndarray, tol: float) -> np.ndarray:
+    """:func:`is_converged` of the kernels' verified info rows (N, N_INFO): (N,) bool."""
+    return np.asarray(is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol, info[:, Info.ORI_ERR]))

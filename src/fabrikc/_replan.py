@@ -32,12 +32,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._core.layout import Info, MethodCode, N_INFO, Param, TargetKind
+from ._core.layout import MethodCode, N_INFO, Param, TargetKind
 from ._errors import InputError
 from ._compiled import arrays_of
 from ._core.rows import solve_chain, solve_rows
 from ._model import Robot
-from ._options import is_converged
+from ._options import converged_rows
 from ._solver import initial_array
 from ._steps import bend_coordinates, from_bend_coordinates, step_sizes
 
@@ -119,9 +119,7 @@ def _steps(robot: Robot, path: Tracked, lo: int = 0, cfg: np.ndarray | None = No
 
 
 def _converged(path: Tracked) -> np.ndarray:
-    i = path.info
-    tol = float(path.params[Param.TOL])
-    return np.asarray(is_converged(i[:, Info.POS_ERR], i[:, Info.DIR_ERR], i[:, Info.LIMITS_OK] != 0.0, tol, i[:, Info.ORI_ERR]))
+    return converged_rows(path.info, float(path.params[Param.TOL]))
 
 
 def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: float) -> int:

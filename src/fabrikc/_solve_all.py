@@ -25,10 +25,10 @@ from ._clearance import Clearance, clearance_rows
 from ._compiled import arrays_of
 from ._core._jit import compile_notice
 from ._core.rows import solve_rows
-from ._core.layout import N_INFO, Info, Param, TargetKind, pack_params
+from ._core.layout import N_INFO, Param, TargetKind, pack_params
 from ._errors import InputError
 from ._model import Robot, SegmentType
-from ._options import DEFAULT_MAX_ITER, RANKS, Rank, check_options, is_converged
+from ._options import DEFAULT_MAX_ITER, RANKS, Rank, check_options, converged_rows
 from ._path import bend_coordinates, step_sizes
 from ._results import SolveResult
 from ._scene import Obstacle, Scene, as_scene
@@ -257,7 +257,7 @@ def _add_distinct(robot: Robot, found: list[np.ndarray], infos: list[np.ndarray]
     """Append the converged rows of a round that are distinct from every one found (L∞ in
     ``bend_coordinates`` > DISTINCT_TOL); returns the start number (from 1) of the last one
     added, 0 if none."""
-    ok = is_converged(info[:, Info.POS_ERR], info[:, Info.DIR_ERR], info[:, Info.LIMITS_OK] != 0.0, tol, info[:, Info.ORI_ERR])
+    ok = converged_rows(info, tol)
     rows = np.flatnonzero(ok)
     if rows.size == 0:
         return 0
