@@ -72,6 +72,22 @@ def test_clearance_is_the_least_over_the_whole_body(seed):
         assert float(ob.distance(point)[0]) - robot.segments[i].radius == pytest.approx(got.distance, abs=1e-7)
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), exponent=st.floats(-9.0, -2.0))
+def test_the_clearance_of_a_nearly_straight_segment_is_exact(seed, exponent):
+    """Bends of 1e-9 to 1e-2 rad: the arc's circle has a radius up to 1e9 lengths, and a
+    distance formed from its square lost up to 1.3 mm on this 30 mm segment."""
+    rng = np.random.default_rng(seed)
+    robot = fabrikc.Robot((Segment.continuum(30.0, 120.0, radius=1.0),))
+    cfg = fabrikc.Configuration(robot, [10.0**exponent], [rng.uniform(-np.pi, np.pi)], [30.0])
+    point = backbone_points(robot, cfg.as_array(), 0, 7)[int(rng.integers(0, 7))]
+    away = rng.normal(size=3)
+    sphere = Sphere(point + away / np.linalg.norm(away) * rng.uniform(0.5, 8.0), 3.0)
+    got = fabrikc.clearance(robot, cfg, [sphere]).distance
+    want = sampled_clearance(robot, cfg, [sphere], k=20001)
+    assert want - 30.0 / 20000 / 2 - 1e-9 <= got <= want + 1e-7
+
+
 def test_clearance_in_closed_form_cases():
     robot = fabrikc.Robot((Segment.continuum(10.0, 179.0, radius=1.0),))
     straight = fabrikc.Configuration(robot, [0.0], [0.0], [10.0])

@@ -20,8 +20,8 @@ from .vec3 import axpy, dot, mul, norm, row, sub
 
 __all__ = ["segment_clearance", "sphere_clearance", "many_clearances", "STRAIGHT_BELOW"]
 
-#: Below this bend an arc is taken as its chord: the circle radius L/θ loses eps·L/θ to
-#: cancellation, the chord is off the arc by at most L·θ/8 (both about 1e-8·L here).
+#: Below this bend an arc is taken as its chord, off the arc by at most L·θ/8 (about 1e-8·L
+#: here); at θ = 0 the arc's circle has no finite radius.
 STRAIGHT_BELOW = 1e-7
 
 
@@ -32,32 +32,37 @@ def _column(frames, i, c):
 
 
 @leaf_kernel
-def _bend_direction(origin, tangent, end, theta, fallback):
-    """The unit vector from the base toward the arc's centre of curvature (eq. (1): the chord's
-    part across the base tangent), or ``fallback`` for a straight backbone."""
-    chord = sub(end, origin)
-    across = axpy(chord, -dot(chord, tangent), tangent)
-    size = norm(across)
-    if size > 0.0 and theta > 0.0:
-        return mul(1.0 / size, across)
-    return fallback
+def _bend_direction(frames, i, delta):
+    """The unit vector from segment i's base toward its arc's centre of curvature: (cos δ,
+    -sin δ, 0) in its base frame (eq. 1), exact at any bend."""
+    c, s = math.cos(delta), -math.sin(delta)
+    return (c * frames[i, 0, 0] + s * frames[i, 0, 1], c * frames[i, 1, 0] + s * frames[i, 1, 1], c * frames[i, 2, 0] + s * frames[i, 2, 1])
 
 
 @leaf_kernel
 def _to_sphere(origin, tangent, end, bend, theta, length, center, radius):
-    """(signed distance from the backbone to the sphere's surface, arc length where it occurs)."""
+    """(signed distance from the backbone to the sphere's surface, arc length where it occurs).
+
+    On an arc, in its plane's coordinates from the base (w_t along the tangent, w_n toward the
+    centre of curvature, at ρ = L/θ): the nearest point of the circle lies at angle
+    φ = atan2(w_t, ρ − w_n), and the distance to the circle's plane and the radial gap
+    hypot(ρ − w_n, w_t) − ρ = (w_n² + w_t² − 2ρ w_n)/(hypot + ρ) are formed without terms of
+    size ρ² (at θ = 1e-6 on a 30 mm segment, ρ² = 9e14 mm²: its rounding alone is 0.1 mm²).
+    """
     if theta < STRAIGHT_BELOW or length == 0.0:
         rel = sub(center, origin)
         s = min(max(dot(rel, tangent), 0.0), length)
         return norm(axpy(rel, -s, tangent)) - radius, s
     rho = length / theta
-    w = sub(center, axpy(origin, rho, bend))  # from the arc's centre of curvature
-    a = -dot(w, bend)  # in the arc's plane, angle 0 at the base
-    b = dot(w, tangent)
-    off_plane2 = max(dot(w, w) - a * a - b * b, 0.0)
-    phi = math.atan2(b, a)
+    w = sub(center, origin)
+    wt = dot(w, tangent)
+    wn = dot(w, bend)
+    off = axpy(axpy(w, -wt, tangent), -wn, bend)  # off the arc's plane
+    a = rho - wn
+    phi = math.atan2(wt, a)
     if 0.0 <= phi <= theta:
-        return math.sqrt(off_plane2 + (math.hypot(a, b) - rho) ** 2) - radius, rho * phi
+        radial = (wn * wn + wt * wt - 2.0 * rho * wn) / (math.hypot(a, wt) + rho)
+        return math.sqrt(dot(off, off) + radial * radial) - radius, rho * phi
     to_base = norm(sub(center, origin))
     to_end = norm(sub(center, end))
     if to_end < to_base:
@@ -77,7 +82,7 @@ def segment_clearance(table, frames, cfg, i, body, spheres, cutoff):
     """
     origin, tangent, end = _column(frames, i, 3), _column(frames, i, 2), _column(frames, i + 1, 3)
     theta = cfg[i, 0] if table[i, Col.KIND] == Kind.CONTINUUM.value else 0.0
-    bend = _bend_direction(origin, tangent, end, theta, _column(frames, i, 0))
+    bend = _bend_direction(frames, i, cfg[i, 1])
     mid = mul(0.5, (origin[0] + end[0], origin[1] + end[1], origin[2] + end[2]))
     reach = 0.5 * cfg[i, 2] + body + cutoff
     best, at, which = np.inf, 0.0, -1
