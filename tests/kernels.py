@@ -9,7 +9,10 @@ from __future__ import annotations
 
 from numba import njit
 
-from fabrikc._core import chain, clearance, constraints, geometry, proofs, target
+import numpy as np
+
+from fabrikc._core import chain, clear_rows, clearance, clearing, constraints, geometry, jacobian, proofs, target
+from fabrikc._core.layout import TARGET_WIDTH, read_blob
 
 
 @njit
@@ -58,3 +61,26 @@ def bend_of_direction(wx, wy, wz, de_old):
 @njit
 def segment_clearance(table, base, cfg, i, body, spheres, cutoff):
     return clearance.segment_clearance(table, geometry.forward_frames(table, base, cfg), cfg, i, body, spheres, cutoff)
+
+
+@njit
+def bend_factors(theta):
+    return jacobian.bend_factors(theta)
+
+
+@njit
+def clearing_rows(blob, cfg, target, params, spheres, body, rows_out, jac_out):
+    """The clearing's rows at ``cfg`` and their Jacobian in its variables (``clear_rows.jacobian``);
+    returns nx (the target taken as given: unit direction and x axis)."""
+    base, table = read_blob(blob)
+    aim = np.empty(TARGET_WIDTH)
+    for i in range(TARGET_WIDTH):
+        aim[i] = target[i]
+    task, cv, cw, rows = clearing.prepare(table, base, aim, params, spheres, body, cfg)
+    clear_rows.residual_rows(task, cv, cw.x, cw.cfg, cw.r, cw.fx)
+    clear_rows.jacobian(task, cv, cw, rows)
+    for i in range(rows):
+        rows_out[i] = cw.r[i]
+        for j in range(cv.nx):
+            jac_out[i, j] = cw.jac[i, j]
+    return cv.nx

@@ -6,6 +6,8 @@ distance to a sphere changes at most as fast as the arc length), never by its ow
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -173,3 +175,118 @@ def test_a_clearing_keeps_within_a_small_budget():
         for budget in (30, 120):
             r = fabrikc.solve(robot, row[:3], orientation=row[3:], obstacles=scene, tol=1e-5, max_iter=budget)
             assert r.iterations <= budget
+
+
+def _series(theta: float, first: int, odd: bool, shift: int, derivative: bool) -> float:
+    """Σ_k (-1)^k θ^{2k} / (2k + shift)! from k = first (or its derivative over θ), 30 terms:
+    the bend factors' reference, exact to rounding for θ ≤ π (no cancellation of closed forms)."""
+    terms = []
+    for k in range(first, first + 30):
+        fact = float(math.factorial(2 * k + shift))
+        if derivative:
+            terms.append((-1) ** k * 2 * k * theta ** (2 * k - 2) / fact)
+        else:
+            terms.append((-1) ** k * theta ** (2 * k) / fact)
+    return math.fsum(terms)
+
+
+def _factors_reference(theta: float) -> tuple[float, ...]:
+    """(F, G, H, F₁, G₁) of ``_core.jacobian``: (1 - cos θ)/θ², sin θ/θ, (θ - sin θ)/θ³ and
+    F′/θ, G′/θ, from their power series."""
+    return (_series(theta, 0, False, 2, False), _series(theta, 0, False, 1, False), _series(theta, 0, False, 3, False),
+            _series(theta, 1, False, 2, True), _series(theta, 1, False, 1, True))
+
+
+def test_the_bend_factors_are_exact_on_both_sides_of_their_series_branch():
+    from fabrikc._core.jacobian import SERIES_BELOW
+
+    for theta in (0.0, 5e-324, 1e-300, 1e-8, 1e-3, float(np.nextafter(SERIES_BELOW, 0.0)), SERIES_BELOW, 0.3, 1.0, 2.0, 3.0):
+        got, want = kernels.bend_factors(theta), _factors_reference(theta)
+        assert all(math.isfinite(v) for v in got)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=0.0, err_msg=f"theta={theta}")
+    assert kernels.bend_factors(0.0) == (0.5, 1.0, 1.0 / 6.0, -1.0 / 12.0, -1.0 / 3.0)
+
+
+@st.composite
+def _clearing_cases(draw):
+    """A robot (a feed first or not; 1–3 continuum segments, fixed or extensible, some followed
+    by a rigid one), a configuration strictly inside its limits (a bend 0 or 1e-9 among them),
+    one sphere next to a backbone point, and a target of any kind near the tip."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    segs = [Segment.prismatic(5.0, 25.0, radius=0.5)] if draw(st.booleans()) else []
+    for _ in range(draw(st.integers(1, 3))):
+        segs.append(Segment.continuum((20.0, 35.0) if draw(st.booleans()) else 30.0, 120.0, radius=1.0))
+        if draw(st.booleans()):
+            segs.append(Segment.rigid(8.0, radius=1.0))
+    robot = fabrikc.Robot(tuple(segs))
+    rows = fabrikc.random_configuration(robot, rng).as_array()
+    for i, seg in enumerate(robot.segments):
+        rows[i, 0] *= rng.uniform(0.0, 0.95)
+        rows[i, 2] = seg.length_min + (seg.length_max - seg.length_min) * rng.uniform(0.1, 0.9)
+    curved = [i for i, seg in enumerate(robot.segments) if seg.type == "continuum"]
+    rows[curved[int(rng.integers(len(curved)))], 0] = draw(st.sampled_from([None, 0.0, 1e-9])) or rows[curved[0], 0]
+    i = int(rng.integers(len(segs)))
+    point = backbone_points(robot, rows, i, 7)[int(rng.integers(1, 6))]
+    away = rng.normal(size=3)
+    sphere = np.array([[*(point + away / np.linalg.norm(away) * rng.uniform(2.0, 5.0)), 3.0]])
+    kind = draw(st.sampled_from([TargetKind.POSITION, TargetKind.DIRECTION, TargetKind.POSE]))
+    near = rows.copy()
+    near[:, 0] *= 0.9
+    p, R = tip_frames(robot, near[None])
+    target = target_rows(p, R[:, :, 2] if kind == TargetKind.DIRECTION else None, R if kind == TargetKind.POSE else None)[0]
+    return robot, rows, sphere, kind, target
+
+
+def _variables(robot, rows, scale):
+    """The clearing's variables of a configuration: bending vectors, lengths over the reach."""
+    x = []
+    for i, seg in enumerate(robot.segments):
+        if seg.type == "continuum":
+            x += [rows[i, 0] * math.cos(rows[i, 1]), rows[i, 0] * math.sin(rows[i, 1])]
+        if seg.length_max > seg.length_min:
+            x.append(rows[i, 2] / scale)
+    return np.array(x)
+
+
+def _configuration(robot, x, rows, scale):
+    out, j = rows.copy(), 0
+    for i, seg in enumerate(robot.segments):
+        if seg.type == "continuum":
+            out[i, 0], out[i, 1] = math.hypot(x[j], x[j + 1]), math.atan2(x[j + 1], x[j])
+            j += 2
+        if seg.length_max > seg.length_min:
+            out[i, 2] = x[j] * scale
+            j += 1
+    return out
+
+
+def _clearing_rows(robot, rows, target, kind, sphere, goal):
+    arrays = arrays_of(robot)
+    n_rows = {TargetKind.POSITION: 3, TargetKind.DIRECTION: 6, TargetKind.POSE: 9}[kind] + len(robot.segments)
+    r, jac = np.empty(n_rows), np.empty((n_rows, 3 * len(robot.segments)))
+    nx = kernels.clearing_rows(arrays.blob, rows, target, pack_clear_params(kind, goal, 0.0, 1e-6, 1), sphere, arrays.body, r, jac)
+    return r, jac[:, :nx]
+
+
+@settings(max_examples=60, deadline=None)
+@given(case=_clearing_cases())
+def test_the_clearings_jacobian_is_the_derivative_of_its_rows(case):
+    """Against central differences of the rows (every variable, every row: the target's and
+    the clearance rows through their nearest points), away from a row's switch on or off."""
+    robot, rows, sphere, kind, target = case
+    goal = 2.0
+    r, jac = _clearing_rows(robot, rows, target, kind, sphere, goal)
+    first = r.shape[0] - len(robot.segments)
+    for shifted in (goal - 1e-3, goal + 1e-3):  # near a switch of a clearance row the difference quotient straddles it
+        if not np.array_equal(_clearing_rows(robot, rows, target, kind, sphere, shifted)[0][first:] > 0, r[first:] > 0):
+            return
+    scale = sum(seg.length_max for seg in robot.segments)
+    x, h = _variables(robot, rows, scale), 1e-6
+    numeric = np.empty_like(jac)
+    for j in range(x.shape[0]):
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        numeric[:, j] = (_clearing_rows(robot, _configuration(robot, up, rows, scale), target, kind, sphere, goal)[0]
+                         - _clearing_rows(robot, _configuration(robot, down, rows, scale), target, kind, sphere, goal)[0]) / (2 * h)
+    np.testing.assert_allclose(jac, numeric, rtol=0.0, atol=1e-5 * max(1.0, float(np.abs(numeric).max())))

@@ -26,6 +26,7 @@ __all__ = [
     "link_slope",
     "segment_transform",
     "forward_frames",
+    "frames_after_base",
     "bend_frame",
     "to_local",
     "bend_of_direction",
@@ -124,8 +125,15 @@ def forward_frames(table: np.ndarray, base: np.ndarray, cfg: np.ndarray) -> np.n
     for r in range(4):
         for c in range(4):
             frames[0, r, c] = base[r, c]
-    local = np.empty((4, 4))
-    for i in range(n):
+    frames_after_base(table, cfg, frames, np.empty((4, 4)))
+    return frames
+
+
+@leaf_kernel
+def frames_after_base(table, cfg, frames, local):
+    """frames[1:] of :func:`forward_frames` in place, from frames[0] (the base) and cfg;
+    ``local`` (4, 4): work space."""
+    for i in range(table.shape[0]):
         prev = frames[i]
         cur = frames[i + 1]
         if table[i, Col.KIND] == Kind.CONTINUUM.value:
@@ -143,7 +151,6 @@ def forward_frames(table: np.ndarray, base: np.ndarray, cfg: np.ndarray) -> np.n
                     cur[r, c] = prev[r, c]
             for r in range(3):
                 cur[r, 3] = prev[r, 3] + ln * prev[r, 2]
-    return frames
 
 
 @leaf_kernel
