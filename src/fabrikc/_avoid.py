@@ -39,7 +39,7 @@ from ._core.clearing import clear_configuration
 from ._core.entry import forward_tips
 from ._core.layout import Info, TargetKind, output_configuration, pack_clear_params
 from ._errors import InputError
-from ._options import PREFER, Prefer, check_options
+from ._options import PREFER, Prefer, SolveOptions, check_options
 from ._orientation import row_target
 from ._model import Configuration, Robot
 from ._results import IN_COLLISION, SolveResult
@@ -194,7 +194,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         due = start is None or met > CLEAR_AFTER or used >= CLEAR_SHARE * budget
         if found is None and chosen is None and untried and clearings > 0 and due and used < budget:
             clearings, untried = clearings - 1, False
-            found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (position, direction, options), budget - used)
+            found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (opts, bool(options.get("history"))), budget - used)
             used, restarts = used + steps, restarts + polish_restarts
         if found is not None and prefer == "start":
             return ClearedResult(*found[:2], margin, used, restarts, found[2])
@@ -204,16 +204,18 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     return ClearedResult(best, best_clear, margin, used, restarts, best_attempt)
 
 
-def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[tuple[float, ...], int], met: SolveResult, query: tuple[Any, Any, dict[str, Any]],
+def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[tuple[float, ...], int], met: SolveResult, query: tuple[SolveOptions, bool],
              left: int) -> tuple[tuple[SolveResult, Clearance, Attempt] | None, int, int]:
     """A solution ``met`` that meets the target but collides, cleared off the scene's spheres
-    (``_core.clearing``) within ``left`` iterations, then polished by ``solve`` from there (a
+    (``_core.clearing``) within ``left`` iterations, then polished by a solve from there (a
     start that meets the target comes back as it is). Returns ((the polished solution, its
     clearance, its Attempt) if it converged clear, else None; the steps and iterations used;
     the polish's restarts). A clearing that stopped short of clear is polished all the same: from
     near the target the polish often finishes it. ``target``: ``_solver.target_values`` of the
-    query; ``query``: solve's position, direction and options."""
-    position, direction, options = query
+    query; ``query``: its checked options (``check_options``) and whether it records history."""
+    from ._solver import solve_checked
+
+    opts, history = query
     arrays = arrays_of(robot)
     values, kind = target
     params = pack_clear_params(kind, margin + CLEAR_EXTRA * robot.reach, margin, met.tol, min(CLEAR_STEPS, left))
@@ -223,9 +225,7 @@ def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[tuple[floa
         return None, steps, 0
     start.setflags(write=False)
     attempt = Attempt(start, min(left - steps, SEED_MAX_ITER))
-    from ._solver import solve
-
-    polished = solve(robot, position, direction, initial=start, max_iter=attempt.max_iter, **options)
+    polished = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), history)
     used = steps + polished.iterations
     if not polished.converged:
         return None, used, polished.restarts
