@@ -26,10 +26,11 @@ def tip_frames(robot: fabrikc.Robot, cfgs: np.ndarray) -> tuple[np.ndarray, np.n
             p = p + ln[:, None] * R[:, :, 2]
             continue
         safe = np.where(th == 0.0, 1.0, th)
+        vers = 2.0 * np.sin(th / 2) ** 2  # 1 - cos θ without its cancellation at small bends
         local = np.where(
             (th == 0.0)[:, None],
             np.stack([np.zeros_like(ln), np.zeros_like(ln), ln], axis=1),
-            (ln / safe)[:, None] * np.stack([np.cos(de) * (1 - np.cos(th)), np.sin(de) * (np.cos(th) - 1), np.sin(th)], axis=1),
+            (ln / safe)[:, None] * np.stack([np.cos(de) * vers, -np.sin(de) * vers, np.sin(th)], axis=1),
         )  # eq. (1)
         zero, one = np.zeros_like(th), np.ones_like(th)
         R_t1 = np.stack(

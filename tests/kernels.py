@@ -7,9 +7,8 @@ numba would key a shim's cache on this file alone and run a stale copy of the ke
 
 from __future__ import annotations
 
-from numba import njit
-
 import numpy as np
+from numba import njit
 
 from fabrikc._core import chain, clear_rows, clearance, clearing, constraints, geometry, jacobian, proofs, target
 from fabrikc._core.layout import TARGET_WIDTH, read_blob
@@ -77,8 +76,8 @@ def clearing_rows(blob, cfg, target, params, spheres, body, rows_out, jac_out):
     for i in range(TARGET_WIDTH):
         aim[i] = target[i]
     task, cv, cw, rows = clearing.prepare(table, base, aim, params, spheres, body, cfg)
-    clear_rows.residual_rows(task, cv, cw.x, cw.cfg, cw.r, cw.fx)
-    clear_rows.jacobian(task, cv, cw, rows)
+    clear_rows.residual_rows(task, cv, cw, cw.x, cw.r, cw.fx)
+    clear_rows.jacobian(task, cv, cw)
     for i in range(rows):
         rows_out[i] = cw.r[i]
         for j in range(cv.nx):

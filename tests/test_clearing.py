@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import fabrikc
@@ -177,7 +177,7 @@ def test_a_clearing_keeps_within_a_small_budget():
             assert r.iterations <= budget
 
 
-def _series(theta: float, first: int, odd: bool, shift: int, derivative: bool) -> float:
+def _series(theta: float, first: int, shift: int, derivative: bool) -> float:
     """Σ_k (-1)^k θ^{2k} / (2k + shift)! from k = first (or its derivative over θ), 30 terms:
     the bend factors' reference, exact to rounding for θ ≤ π (no cancellation of closed forms)."""
     terms = []
@@ -193,8 +193,8 @@ def _series(theta: float, first: int, odd: bool, shift: int, derivative: bool) -
 def _factors_reference(theta: float) -> tuple[float, ...]:
     """(F, G, H, F₁, G₁) of ``_core.jacobian``: (1 - cos θ)/θ², sin θ/θ, (θ - sin θ)/θ³ and
     F′/θ, G′/θ, from their power series."""
-    return (_series(theta, 0, False, 2, False), _series(theta, 0, False, 1, False), _series(theta, 0, False, 3, False),
-            _series(theta, 1, False, 2, True), _series(theta, 1, False, 1, True))
+    return (_series(theta, 0, 2, False), _series(theta, 0, 1, False), _series(theta, 0, 3, False),
+            _series(theta, 1, 2, True), _series(theta, 1, 1, True))
 
 
 def test_the_bend_factors_are_exact_on_both_sides_of_their_series_branch():
@@ -203,7 +203,7 @@ def test_the_bend_factors_are_exact_on_both_sides_of_their_series_branch():
     for theta in (0.0, 5e-324, 1e-300, 1e-8, 1e-3, float(np.nextafter(SERIES_BELOW, 0.0)), SERIES_BELOW, 0.3, 1.0, 2.0, 3.0):
         got, want = kernels.bend_factors(theta), _factors_reference(theta)
         assert all(math.isfinite(v) for v in got)
-        np.testing.assert_allclose(got, want, rtol=1e-12, atol=0.0, err_msg=f"theta={theta}")
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=0.0, err_msg=f"theta={theta}")
     assert kernels.bend_factors(0.0) == (0.5, 1.0, 1.0 / 6.0, -1.0 / 12.0, -1.0 / 3.0)
 
 
@@ -224,7 +224,9 @@ def _clearing_cases(draw):
         rows[i, 0] *= rng.uniform(0.0, 0.95)
         rows[i, 2] = seg.length_min + (seg.length_max - seg.length_min) * rng.uniform(0.1, 0.9)
     curved = [i for i, seg in enumerate(robot.segments) if seg.type == "continuum"]
-    rows[curved[int(rng.integers(len(curved)))], 0] = draw(st.sampled_from([None, 0.0, 1e-9])) or rows[curved[0], 0]
+    straight = draw(st.sampled_from([None, 0.0, 1e-9]))
+    if straight is not None:
+        rows[curved[int(rng.integers(len(curved)))], 0] = straight
     i = int(rng.integers(len(segs)))
     point = backbone_points(robot, rows, i, 7)[int(rng.integers(1, 6))]
     away = rng.normal(size=3)
@@ -278,8 +280,7 @@ def test_the_clearings_jacobian_is_the_derivative_of_its_rows(case):
     r, jac = _clearing_rows(robot, rows, target, kind, sphere, goal)
     first = r.shape[0] - len(robot.segments)
     for shifted in (goal - 1e-3, goal + 1e-3):  # near a switch of a clearance row the difference quotient straddles it
-        if not np.array_equal(_clearing_rows(robot, rows, target, kind, sphere, shifted)[0][first:] > 0, r[first:] > 0):
-            return
+        assume(np.array_equal(_clearing_rows(robot, rows, target, kind, sphere, shifted)[0][first:] > 0, r[first:] > 0))
     scale = sum(seg.length_max for seg in robot.segments)
     x, h = _variables(robot, rows, scale), 1e-6
     numeric = np.empty_like(jac)

@@ -73,9 +73,9 @@ def test_clearance_is_the_least_over_the_whole_body(seed):
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), exponent=st.floats(-9.0, -2.0))
+@given(seed=st.integers(0, 2**32 - 1), exponent=st.floats(-14.0, -2.0))
 def test_the_clearance_of_a_nearly_straight_segment_is_exact(seed, exponent):
-    """Bends of 1e-9 to 1e-2 rad: the arc's circle has a radius up to 1e9 lengths, and a
+    """Bends of 1e-14 to 1e-2 rad: the arc's circle has a radius up to 1e14 lengths, and a
     distance formed from its square lost up to 1.3 mm on this 30 mm segment."""
     rng = np.random.default_rng(seed)
     robot = fabrikc.Robot((Segment.continuum(30.0, 120.0, radius=1.0),))

@@ -12,7 +12,7 @@ to its nearest sphere (``clearance.segment_clearance``, exact): zero where the b
 goal. Their Jacobian is exact: a segment's rates in its bending vector (``jacobian``), every
 frame after it turned and moved with them, and a clearance row through its nearest point q
 (the row grows by W n̂·dq, n̂ from q toward the sphere's centre; q's own motion along the
-backbone does not change the distance to first order).
+backbone does not change the distance to first order, except at an end that moves with L).
 """
 
 from __future__ import annotations
@@ -49,7 +49,6 @@ class ClearTask(NamedTuple):
     margin: float  # the clearance a solution needs, robot units
     tol: float  # the position tolerance, robot units
     scale: float  # the robot's reach: lengths are x·scale, directions weigh as scale
-    local: np.ndarray  # (4, 4) work space of the frames
 
 
 class ClearVars(NamedTuple):
@@ -137,13 +136,14 @@ def pose_rows(kind):
     return 3
 
 
-@kernel
-def residual_rows(task, cv, x, cfg, out, frames):
-    """The residual rows of x (module docstring) into out; cfg (n, 3) becomes x's
+@leaf_kernel
+def residual_rows(task, cv, cw, x, out, frames):
+    """The residual rows of x (module docstring) into out; cw.cfg (n, 3) becomes x's
     configuration and ``frames`` (n + 1, 4, 4; frame 0 the base) its frames. Returns
     (position error, the largest direction or x-axis chord)."""
+    cfg = cw.cfg
     unpack(cv, task.scale, x, cfg)
-    frames_after_base(task.table, cfg, frames, task.local)
+    frames_after_base(task.table, cfg, frames, cw.local)
     n = task.table.shape[0]
     t = task.target
     pos = 0.0
@@ -207,7 +207,7 @@ def _arc_point(task, frames, cfg, i, s):
     return _point(frames, i, (s * th * math.cos(cfg[i, 1]) * f, -s * th * math.sin(cfg[i, 1]) * f, s * g))
 
 
-@kernel
+@leaf_kernel
 def _contacts(task, cw, first_row):
     """For every segment whose clearance row is active at x: its nearest sphere's normal n̂ (from
     the backbone point toward the centre: the row grows by W n̂·dq as the point q moves by dq),
@@ -232,12 +232,12 @@ def _contacts(task, cw, first_row):
 @leaf_kernel
 def _jacobian_column(task, cw, j, g, turn, move, own):
     """Column j of the Jacobian for a variable of segment g that turns every frame after g's base
-    by ``turn`` and moves g's end by ``move`` (world, per unit of the variable); ``own`` (world):
-    how it moves the point of g's own backbone nearest its sphere."""
+    by ``turn`` and moves g's end by ``move``, and moves the point of g's own backbone nearest
+    its sphere by ``own`` (all per unit of the variable, in g's base frame's axes)."""
+    turn, move, own = _rotate(cw.fx, g, turn), _rotate(cw.fx, g, move), _rotate(cw.fx, g, own)
     n = task.table.shape[0]
     end = (cw.fx[g + 1, 0, 3], cw.fx[g + 1, 1, 3], cw.fx[g + 1, 2, 3])
-    tip = (cw.fx[n, 0, 3], cw.fx[n, 1, 3], cw.fx[n, 2, 3])
-    dp = add(move, cross(turn, sub(tip, end)))
+    dp = add(move, cross(turn, sub((cw.fx[n, 0, 3], cw.fx[n, 1, 3], cw.fx[n, 2, 3]), end)))
     for r in range(3):
         cw.jac[r, j] = dp[r]
     k = pose_rows(task.kind)
@@ -250,41 +250,44 @@ def _jacobian_column(task, cw, j, g, turn, move, own):
         if i < g or cw.near[i, 6] < 0.0:
             cw.jac[k + i, j] = 0.0
             continue
-        if i == g:
-            dq = own
-        else:
-            dq = add(move, cross(turn, sub((cw.near[i, 3], cw.near[i, 4], cw.near[i, 5]), end)))
+        dq = own if i == g else add(move, cross(turn, sub((cw.near[i, 3], cw.near[i, 4], cw.near[i, 5]), end)))
         cw.jac[k + i, j] = CLEAR_WEIGHT * (cw.near[i, 0] * dq[0] + cw.near[i, 1] * dq[1] + cw.near[i, 2] * dq[2])
 
 
-@kernel
-def jacobian(task, cv, cw, rows):
-    """cw.jac = ∂rows/∂x at cw.x, exact (``jacobian.segment_rates``; cw.fx, cw.r: the frames and
-    rows there). A clearance row counts where it is active, through its nearest point, whose
-    own motion along the backbone does not change the distance to first order."""
-    unpack(cv, task.scale, cw.x, cw.cfg)
+@leaf_kernel
+def _continuum_columns(task, cv, cw, g):
+    """The columns of continuum segment g's bending vector (and length, if it extends). Its own
+    nearest point keeps its arc length s: the arc up to it bends by b·s/L."""
+    b, m, length, s = cv.bend_at[g], cv.len_at[g], cw.cfg[g, 2], cw.near[g, 6]
+    bx, by = cw.x[b], cw.x[b + 1]
+    rates = segment_rates(bx, by, length)
+    ratio = s / length if length > 0.0 and s > 0.0 else 0.0
+    part = segment_rates(bx * ratio, by * ratio, s) if ratio > 0.0 else rates
+    _jacobian_column(task, cw, b, g, rates.turn_bx, rates.dp_bx, mul(ratio, part.dp_bx))
+    _jacobian_column(task, cw, b + 1, g, rates.turn_by, rates.dp_by, mul(ratio, part.dp_by))
+    if m < 0:
+        return
+    if s >= length:  # the end: it moves with L
+        own = rates.dp_len
+    elif ratio > 0.0:  # a point inside: its share of the bend falls as L grows
+        own = mul(-ratio / length, add(mul(bx, part.dp_bx), mul(by, part.dp_by)))
+    else:
+        own = (0.0, 0.0, 0.0)
+    _jacobian_column(task, cw, m, g, (0.0, 0.0, 0.0), mul(task.scale, rates.dp_len), mul(task.scale, own))
+
+
+@leaf_kernel
+def jacobian(task, cv, cw):
+    """cw.jac = ∂rows/∂x at cw.x, exact (module docstring; cw.fx, cw.r: the frames and rows
+    there). A clearance row counts where it is active, through its nearest point."""
+    unpack(cv, task.scale, cw.x, cw.cfg)  # cw.cfg may hold a refused trial's: the rates are x's
     _contacts(task, cw, pose_rows(task.kind))
-    zero = (0.0, 0.0, 0.0)
     for g in range(task.table.shape[0]):
-        b, m, length = cv.bend_at[g], cv.len_at[g], cw.cfg[g, 2]
-        s = cw.near[g, 6]
-        if b >= 0:
-            rates = segment_rates(cw.x[b], cw.x[b + 1], length)
-            ratio = s / length if length > 0.0 and s > 0.0 else 0.0
-            part = segment_rates(cw.x[b] * ratio, cw.x[b + 1] * ratio, s) if ratio > 0.0 else rates
-            _jacobian_column(task, cw, b, g, _rotate(cw.fx, g, rates.turn_bx), _rotate(cw.fx, g, rates.dp_bx), _rotate(cw.fx, g, mul(ratio, part.dp_bx)))
-            _jacobian_column(task, cw, b + 1, g, _rotate(cw.fx, g, rates.turn_by), _rotate(cw.fx, g, rates.dp_by), _rotate(cw.fx, g, mul(ratio, part.dp_by)))
-            if m >= 0:
-                if s >= length:
-                    own = rates.dp_len
-                elif ratio > 0.0:  # the point keeps its arc length; its share of the bend falls as L grows
-                    own = mul(-ratio / length, add(mul(cw.x[b], part.dp_bx), mul(cw.x[b + 1], part.dp_by)))
-                else:
-                    own = zero
-                _jacobian_column(task, cw, m, g, zero, _rotate(cw.fx, g, mul(task.scale, rates.dp_len)), _rotate(cw.fx, g, mul(task.scale, own)))
-        elif m >= 0:
-            axis = (cw.fx[g, 0, 2], cw.fx[g, 1, 2], cw.fx[g, 2, 2])
-            _jacobian_column(task, cw, m, g, zero, mul(task.scale, axis), mul(task.scale, axis) if s >= length else zero)
+        if cv.bend_at[g] >= 0:
+            _continuum_columns(task, cv, cw, g)
+        elif cv.len_at[g] >= 0:  # a feed: it slides everything after it along its axis
+            along = (0.0, 0.0, task.scale)
+            _jacobian_column(task, cw, cv.len_at[g], g, (0.0, 0.0, 0.0), along, along if cw.near[g, 6] >= cw.cfg[g, 2] else (0.0, 0.0, 0.0))
 
 
 class ClearWork(NamedTuple):
@@ -302,6 +305,7 @@ class ClearWork(NamedTuple):
     fx: np.ndarray  # (n + 1, 4, 4) the frames at x (``geometry.forward_frames``' layout)
     ft: np.ndarray  # (n + 1, 4, 4) the frames at a trial point
     near: np.ndarray  # (n, 7) per segment at x: its nearest sphere's normal, the point, its arc length (-1: row inactive)
+    local: np.ndarray  # (4, 4) work space of the frames
 
 
 @kernel
@@ -315,4 +319,5 @@ def clear_work(cv, rows, cfg, base):
     for r in range(4):
         for c in range(4):
             frames[0, 0, r, c] = frames[1, 0, r, c] = base[r, c]
-    return ClearWork(vec[0], vec[1], vec[2], res[0], res[1], jacs[0], jacs[1], np.empty((k, k + 1)), cfg.copy(), frames[0], frames[1], np.empty((cfg.shape[0], 7)))
+    return ClearWork(vec[0], vec[1], vec[2], res[0], res[1], jacs[0], jacs[1], np.empty((k, k + 1)), cfg.copy(), frames[0], frames[1],
+                     np.empty((cfg.shape[0], 7)), np.empty((4, 4)))

@@ -20,9 +20,10 @@ from .vec3 import axpy, dot, mul, norm, row, sub
 
 __all__ = ["segment_clearance", "sphere_clearance", "many_clearances", "STRAIGHT_BELOW"]
 
-#: Below this bend an arc is taken as its chord, off the arc by at most L·θ/8 (about 1e-8·L
-#: here); at θ = 0 the arc's circle has no finite radius.
-STRAIGHT_BELOW = 1e-7
+#: Below this bend a backbone is taken as its base tangent line, off the arc by at most L·θ/2
+#: (5e-13·L here; at θ = 0 the arc's circle has no finite radius). The arc's own formula
+#: (``_to_sphere``) forms no terms of size (L/θ)² and holds down to it.
+STRAIGHT_BELOW = 1e-12
 
 
 @leaf_kernel
@@ -82,7 +83,7 @@ def segment_clearance(table, frames, cfg, i, body, spheres, cutoff):
     """
     origin, tangent, end = _column(frames, i, 3), _column(frames, i, 2), _column(frames, i + 1, 3)
     theta = cfg[i, 0] if table[i, Col.KIND] == Kind.CONTINUUM.value else 0.0
-    bend = _bend_direction(frames, i, cfg[i, 1])
+    bend = _bend_direction(frames, i, cfg[i, 1]) if theta >= STRAIGHT_BELOW else tangent  # unused on a line
     mid = mul(0.5, (origin[0] + end[0], origin[1] + end[1], origin[2] + end[2]))
     reach = 0.5 * cfg[i, 2] + body + cutoff
     best, at, which = np.inf, 0.0, -1

@@ -45,7 +45,8 @@ def _merit(r, rows):
 
 @leaf_kernel
 def _copy_frames(to, frm):
-    for i in range(to.shape[0]):
+    """Frames 1.. of ``frm`` into ``to`` (frame 0, the base, is the same in both)."""
+    for i in range(1, to.shape[0]):
         for r in range(4):
             for c in range(4):
                 to[i, r, c] = frm[i, r, c]
@@ -54,7 +55,7 @@ def _copy_frames(to, frm):
 @kernel
 def _descend(task, cv, cw, rows, max_steps):
     """Damped Gauss–Newton from x to a clear solution; returns (steps, whether met)."""
-    err = residual_rows(task, cv, cw.x, cw.cfg, cw.r, cw.fx)
+    err = residual_rows(task, cv, cw, cw.x, cw.r, cw.fx)
     merit = _merit(cw.r, rows)
     window = merit
     mu = CLEAR_MU
@@ -67,14 +68,14 @@ def _descend(task, cv, cw, rows, max_steps):
             window = merit
         steps += 1
         if stale:
-            jacobian(task, cv, cw, rows)
+            jacobian(task, cv, cw)
             stale = False
         if not _step(task, cv, cw, rows, mu):
             break
         for j in range(cv.nx):
             cw.xt[j] = cw.x[j] + cw.dx[j]
         project(cv, task.table, cw.xt)
-        trial_err = residual_rows(task, cv, cw.xt, cw.cfg, cw.rt, cw.ft)
+        trial_err = residual_rows(task, cv, cw, cw.xt, cw.rt, cw.ft)
         trial = _merit(cw.rt, rows)
         if trial < merit:
             copy1(cw.x, cw.xt, cv.nx)
@@ -127,7 +128,7 @@ def prepare(table, base, aim, params, spheres, body, cfg):
     for i in range(table.shape[0]):
         scale += table[i, Col.LENGTH_MAX]
     scale = max(scale, 1e-300)
-    task = ClearTask(table, base, aim, kind, spheres, body, goal, margin, tol, scale, np.empty((4, 4)))
+    task = ClearTask(table, base, aim, kind, spheres, body, goal, margin, tol, scale)
     cv = clear_vars(table, scale)
     rows = pose_rows(kind) + table.shape[0]
     cw = clear_work(cv, rows, cfg, base)
