@@ -145,7 +145,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     the first clear solution (the caller's start first); ``"clearance"`` and ``"least_bend"``
     go on through every seed within the budget and return the clear solution of most clearance,
     or of least bending (Σθ²)."""
-    from ._solver import solve, solve_checked, target_values
+    from ._solver import solve_checked, solve_values, target_values
 
     checked_margin(margin)
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 0:
@@ -153,9 +153,12 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     if prefer not in PREFER:
         raise InputError(f"prefer must be one of {', '.join(PREFER)}, got {prefer!r}", location="prefer")
     scene = as_scene(obstacles, robot.units)
-    budget = int(options.pop("max_iter"))
+    opts = check_options(options.get("tol"), options["max_iter"], options["method"], arrays_of(robot).default_tol)
+    target = target_values(position, direction, options.get("orientation"), opts[2])  # checked once: the seeds and the clearings solve it too
+    budget = opts[1]
     first = Attempt(None, budget if seeds == 0 else max(int(FIRST_SHARE * budget), min(budget, SEED_MAX_ITER)))
-    result = solve(robot, position, direction, max_iter=first.max_iter, **options)
+    history = bool(options.get("history"))
+    result = solve_values(robot, target, (opts[0], first.max_iter, opts[2], opts[3]), options.get("initial"), history)
     used, restarts = result.iterations, result.restarts
     best, best_clear, best_attempt = result, _clearance_of(result, scene), first
     chosen: tuple[float, SolveResult, Clearance, Attempt] | None = None  # (the preference's cost, the solution, its clearance, its attempt)
@@ -165,9 +168,6 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
             return ClearedResult(result, best_clear, margin, used, restarts, first)
     if result.reason in ("beyond reach", "outside the bending limits"):
         return ClearedResult(best, best_clear, margin, used, restarts, first)
-    options.pop("initial", None)
-    target = target_values(position, direction, options.get("orientation"), options["method"])  # as the first solve checked it
-    opts = check_options(result.tol, 0, options["method"], result.tol)
     clearings = CLEAR_TRIES if scene.only_spheres() else 0
     met = 0  # the seeds' solutions that met the target
     best_converged = result.converged
@@ -181,7 +181,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         found: tuple[SolveResult, Clearance, Attempt] | None = None  # a clear solution
         if start is not None:  # a seed (None: a round of clearing alone, the first or the last)
             attempt = Attempt(start, min(budget - used, SEED_MAX_ITER))
-            trial = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), bool(options.get("history")))
+            trial = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), history)
             used, restarts = used + trial.iterations, restarts + trial.restarts + 1
             if trial.converged:
                 clear = _clearance_of(trial, scene)
@@ -194,7 +194,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         due = start is None or met > CLEAR_AFTER or used >= CLEAR_SHARE * budget
         if found is None and chosen is None and untried and clearings > 0 and due and used < budget:
             clearings, untried = clearings - 1, False
-            found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (opts, bool(options.get("history"))), budget - used)
+            found, steps, polish_restarts = _cleared(robot, scene, margin, target, best, (opts, history), budget - used)
             used, restarts = used + steps, restarts + polish_restarts
         if found is not None and prefer == "start":
             return ClearedResult(*found[:2], margin, used, restarts, found[2])

@@ -23,7 +23,7 @@ from ._results import ForwardResult, SolveResult, UnreachableTarget
 from ._scene import Obstacle, Scene
 
 __all__ = ["solve", "forward", "as_configuration", "initial_array", "target_floats", "pose_floats", "target_kind", "target_values",
-           "raise_input_fault", "solve_checked"]
+           "raise_input_fault", "solve_checked", "solve_values"]
 
 
 def _read3(value: Any, what: str) -> tuple[float, float, float]:
@@ -168,6 +168,27 @@ def _raise_fault(robot: Robot, initial: Any, fault: int, target: Sequence[float]
     raise_input_fault(fault, target)
 
 
+def solve_values(robot: Robot, target: tuple[tuple[float, ...], int], opts: SolveOptions, initial: Any, history: bool) -> SolveResult:
+    """:func:`solve` of a target as :func:`target_values` gives it, by checked options
+    (``check_options``), from ``initial`` as ``solve`` takes it (checked here; ``None``: the
+    default start)."""
+    (x, y, z, zx, zy, zz, xx, xy, xz), kind = target
+    tol, max_iter, method, code = opts
+    arrays = arrays_of(robot)
+    init = arrays.straight if initial is None else initial_array(robot, initial, check_finite=False)
+    out = np.empty(arrays.out_size + (max_iter + 1 if history else 0))
+    default = 1 if initial is None else 0
+    kernel = SOLVE_PACKED[code]
+    if kernel.overloads:
+        fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
+    else:  # the first call in this process: numba loads the cached machine code, or compiles it
+        with compile_notice("solver"):
+            fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
+    if fault:
+        _raise_fault(robot, initial, fault, target[0])
+    return SolveResult(robot, out, tol, method, history, kind != 0, kind == 2)
+
+
 def solve_checked(robot: Robot, start: np.ndarray, target: tuple[tuple[float, ...], int], opts: SolveOptions, history: bool) -> SolveResult:
     """:func:`solve` from ``start`` (n, 3), read-only (``initial_array``), of a target as
     :func:`target_values` gives it, by checked options (``check_options``), without checking
@@ -245,22 +266,8 @@ def solve(
     if obstacles is not None:
         options = {"initial": initial, "tol": tol, "max_iter": max_iter, "method": method, "history": history, "orientation": orientation}
         return _solved_among(robot, position, direction, (obstacles, margin, seeds, prefer), options, strict)
-    arrays = arrays_of(robot)
-    tol, max_iter, method, code = check_options(tol, max_iter, method, arrays.default_tol)
-    target, kind = target_values(position, direction, orientation, method)
-    x, y, z, zx, zy, zz, xx, xy, xz = target
-    init = arrays.straight if initial is None else initial_array(robot, initial, check_finite=False)
-    out = np.empty(arrays.out_size + (max_iter + 1 if history else 0))
-    default = 1 if initial is None else 0
-    kernel = SOLVE_PACKED[code]
-    if kernel.overloads:
-        fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
-    else:  # the first call in this process: numba loads the cached machine code, or compiles it
-        with compile_notice("solver"):
-            fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
-    if fault:
-        _raise_fault(robot, initial, fault, target)
-    result = SolveResult(robot, out, tol, method, history, kind != 0, kind == 2)
+    opts = check_options(tol, max_iter, method, arrays_of(robot).default_tol)
+    result = solve_values(robot, target_values(position, direction, orientation, opts[2]), opts, initial, history)
     if strict and not result.converged:
         raise UnreachableTarget(result, result.position_error)
     return result
