@@ -268,6 +268,17 @@ def test_prefer_picks_among_the_clear_solutions():
         fabrikc.solve(robot, targets[0, :3], obstacles=scene, prefer="most")
 
 
+@pytest.mark.parametrize("max_iter", ["x", 2.5, -1, True])
+def test_a_bad_max_iter_among_obstacles_is_the_same_one_line_error(case1, max_iter):
+    """As without obstacles (the search took int() of it: a traceback for "x", and 2.5, -1 and
+    True were taken)."""
+    scene = Scene((Sphere((0.0, 0.0, 200.0), 5.0),))
+    with pytest.raises(fabrikc.InputError, match=rf"^max_iter must be a non-negative integer, got {max_iter!r}$"):
+        fabrikc.solve(case1, [40.0, 30.0, 80.0], obstacles=scene, max_iter=max_iter)
+    with pytest.raises(fabrikc.InputError, match=rf"^max_iter must be a non-negative integer, got {max_iter!r}$"):
+        fabrikc.solve(case1, [40.0, 30.0, 80.0], max_iter=max_iter)
+
+
 def test_a_path_among_obstacles_stays_clear():
     from .test_path import smooth_path
 
