@@ -39,7 +39,7 @@ from ._core.clearing import clear_configuration
 from ._core.entry import forward_tips
 from ._core.layout import Info, TargetKind, output_configuration, pack_clear_params
 from ._errors import InputError
-from ._options import PREFER, Prefer, SolveOptions, check_options
+from ._options import PREFER, Prefer, SolveOptions, check_options, with_max_iter
 from ._orientation import row_target
 from ._model import Configuration, Robot
 from ._results import IN_COLLISION, SolveResult
@@ -158,7 +158,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
     budget = opts[1]
     first = Attempt(None, budget if seeds == 0 else max(int(FIRST_SHARE * budget), min(budget, SEED_MAX_ITER)))
     history = bool(options.get("history"))
-    result = solve_values(robot, target, (opts[0], first.max_iter, opts[2], opts[3]), options.get("initial"), history)
+    result = solve_values(robot, target, with_max_iter(opts, first.max_iter), options.get("initial"), history)
     used, restarts = result.iterations, result.restarts
     best, best_clear, best_attempt = result, _clearance_of(result, scene), first
     chosen: tuple[float, SolveResult, Clearance, Attempt] | None = None  # (the preference's cost, the solution, its clearance, its attempt)
@@ -181,7 +181,7 @@ def solve_among(robot: Robot, position: Any, direction: Any, obstacles: Scene | 
         found: tuple[SolveResult, Clearance, Attempt] | None = None  # a clear solution
         if start is not None:  # a seed (None: a round of clearing alone, the first or the last)
             attempt = Attempt(start, min(budget - used, SEED_MAX_ITER))
-            trial = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), history)
+            trial = solve_checked(robot, start, target, with_max_iter(opts, attempt.max_iter), history)
             used, restarts = used + trial.iterations, restarts + trial.restarts + 1
             if trial.converged:
                 clear = _clearance_of(trial, scene)
@@ -225,7 +225,7 @@ def _cleared(robot: Robot, scene: Scene, margin: float, target: tuple[tuple[floa
         return None, steps, 0
     start.setflags(write=False)
     attempt = Attempt(start, min(left - steps, SEED_MAX_ITER))
-    polished = solve_checked(robot, start, target, (opts[0], attempt.max_iter, opts[2], opts[3]), history)
+    polished = solve_checked(robot, start, target, with_max_iter(opts, attempt.max_iter), history)
     used = steps + polished.iterations
     if not polished.converged:
         return None, used, polished.restarts

@@ -28,6 +28,7 @@ __all__ = [
     "default_tol",
     "SolveOptions",
     "check_options",
+    "with_max_iter",
     "is_converged",
     "converged_rows",
 ]
@@ -85,6 +86,11 @@ def check_options(tol: Any, max_iter: Any, method: Any, default: float) -> Solve
     if code is None:
         raise InputError(f"unknown method {method!r} (one of {', '.join(METHODS)})")
     return float(tol), int(max_iter), method, code
+
+
+def with_max_iter(opts: SolveOptions, max_iter: int) -> SolveOptions:
+    """Checked options with another budget (``max_iter`` ≥ 0, a part of a checked one)."""
+    return opts[0], max_iter, opts[2], opts[3]
 
 
 def is_converged(position_error: Any, direction_error: Any, within_limits: Any, tol: float, orientation_error: Any = 0.0) -> Any:

@@ -172,21 +172,8 @@ def solve_values(robot: Robot, target: tuple[tuple[float, ...], int], opts: Solv
     """:func:`solve` of a target as :func:`target_values` gives it, by checked options
     (``check_options``), from ``initial`` as ``solve`` takes it (checked here; ``None``: the
     default start)."""
-    (x, y, z, zx, zy, zz, xx, xy, xz), kind = target
-    tol, max_iter, method, code = opts
-    arrays = arrays_of(robot)
-    init = arrays.straight if initial is None else initial_array(robot, initial, check_finite=False)
-    out = np.empty(arrays.out_size + (max_iter + 1 if history else 0))
-    default = 1 if initial is None else 0
-    kernel = SOLVE_PACKED[code]
-    if kernel.overloads:
-        fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
-    else:  # the first call in this process: numba loads the cached machine code, or compiles it
-        with compile_notice("solver"):
-            fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
-    if fault:
-        _raise_fault(robot, initial, fault, target[0])
-    return SolveResult(robot, out, tol, method, history, kind != 0, kind == 2)
+    init = arrays_of(robot).straight if initial is None else initial_array(robot, initial, check_finite=False)
+    return _solved_packed(robot, (init, 1 if initial is None else 0), target, opts, history, initial)
 
 
 def solve_checked(robot: Robot, start: np.ndarray, target: tuple[tuple[float, ...], int], opts: SolveOptions, history: bool) -> SolveResult:
@@ -195,13 +182,26 @@ def solve_checked(robot: Robot, start: np.ndarray, target: tuple[tuple[float, ..
     them again: the search among obstacles restarts a query from its seeds this way, once the
     query's first :func:`solve` has checked its target and options (and so compiled or loaded
     the kernel) and the seeds are configurations inside the limits."""
+    return _solved_packed(robot, (start, 0), target, opts, history, start)
+
+
+def _solved_packed(robot: Robot, start: tuple[np.ndarray, int], target: tuple[tuple[float, ...], int], opts: SolveOptions, history: bool,
+                   initial: Any) -> SolveResult:
+    """The per-call entry (``SOLVE_PACKED``) from a start as the kernels take it and whether it is
+    the default one; ``initial``: the caller's start, named in a fault's error."""
     (x, y, z, zx, zy, zz, xx, xy, xz), kind = target
     tol, max_iter, method, code = opts
+    init, default = start
     arrays = arrays_of(robot)
     out = np.empty(arrays.out_size + (max_iter + 1 if history else 0))
-    fault = SOLVE_PACKED[code](arrays.blob, start, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, 0)
+    kernel = SOLVE_PACKED[code]
+    if kernel.overloads:
+        fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
+    else:  # the first call in this process: numba loads the cached machine code, or compiles it
+        with compile_notice("solver"):
+            fault = kernel(arrays.blob, init, out, x, y, z, zx, zy, zz, xx, xy, xz, kind, tol, max_iter, code, default)
     if fault:
-        raise_input_fault(fault, (x, y, z, zx, zy, zz))
+        _raise_fault(robot, initial, fault, target[0])
     return SolveResult(robot, out, tol, method, history, kind != 0, kind == 2)
 
 
