@@ -24,8 +24,8 @@ import numpy as np
 
 from ._jit import kernel, leaf_kernel
 from .clearance import segment_clearance
-from .geometry import frames_after_base
-from .jacobian import bend_factors, segment_rates
+from .geometry import frames_after_base, segment_transform
+from .jacobian import segment_rates
 from .layout import DIRECTION_TOL, Col, Kind, TargetKind
 from .vec3 import add, cross, mul, norm, sub
 
@@ -197,14 +197,12 @@ def _point(frames, g, v):
 
 
 @leaf_kernel
-def _arc_point(task, frames, cfg, i, s):
-    """The backbone point at arc length s along segment i (a continuum segment's partial arc of
-    the same curvature, eq. 1; a straight one's axis)."""
-    if task.table[i, Col.KIND] != Kind.CONTINUUM.value or cfg[i, 2] == 0.0:
-        return _point(frames, i, (0.0, 0.0, s))
-    th = cfg[i, 0] * s / cfg[i, 2]
-    f, g, _h, _f1, _g1 = bend_factors(th)
-    return _point(frames, i, (s * th * math.cos(cfg[i, 1]) * f, -s * th * math.sin(cfg[i, 1]) * f, s * g))
+def _arc_point(task, cw, i, s):
+    """The backbone point at arc length s along segment i at x: the end of its partial arc, of
+    the same curvature (eq. 1; a straight segment's axis)."""
+    curved = task.table[i, Col.KIND] == Kind.CONTINUUM.value and cw.cfg[i, 2] > 0.0
+    segment_transform(cw.cfg[i, 0] * s / cw.cfg[i, 2] if curved else 0.0, cw.cfg[i, 1], s, cw.local)
+    return _point(cw.fx, i, (cw.local[0, 3], cw.local[1, 3], cw.local[2, 3]))
 
 
 @leaf_kernel
@@ -219,7 +217,7 @@ def _contacts(task, cw, first_row):
         _c, s, j = segment_clearance(task.table, cw.fx, cw.cfg, i, task.body[i], task.spheres, task.goal)
         if j < 0:
             continue
-        q = _arc_point(task, cw.fx, cw.cfg, i, s)
+        q = _arc_point(task, cw, i, s)
         d = sub((task.spheres[j, 0], task.spheres[j, 1], task.spheres[j, 2]), q)
         size = norm(d)
         u = mul(1.0 / size, d) if size > 0.0 else (0.0, 0.0, 0.0)
