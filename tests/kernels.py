@@ -83,3 +83,20 @@ def clearing_rows(blob, cfg, target, params, spheres, body, rows_out, jac_out):
         for j in range(cv.nx):
             jac_out[i, j] = cw.jac[i, j]
     return cv.nx
+
+
+@njit
+def clearing_step(blob, cfg, target, params, spheres, body, mu, dx_out):
+    """The clearing's damped step at ``cfg`` (``clearing._step``, its rows in force only) into
+    dx_out; returns nx (the target taken as given: unit direction and x axis)."""
+    base, table = read_blob(blob)
+    aim = np.empty(TARGET_WIDTH)
+    for i in range(TARGET_WIDTH):
+        aim[i] = target[i]
+    task, cv, cw, rows = clearing.prepare(table, base, aim, params, spheres, body, cfg)
+    clear_rows.residual_rows(task, cv, cw, cw.x, cw.r, cw.fx)
+    clear_rows.jacobian(task, cv, cw)
+    clearing._step(task, cv, cw, rows, mu)
+    for j in range(cv.nx):
+        dx_out[j] = cw.dx[j]
+    return cv.nx

@@ -291,3 +291,26 @@ def test_the_clearings_jacobian_is_the_derivative_of_its_rows(case):
         numeric[:, j] = (_clearing_rows(robot, _configuration(robot, up, rows, scale), target, kind, sphere, goal)[0]
                          - _clearing_rows(robot, _configuration(robot, down, rows, scale), target, kind, sphere, goal)[0]) / (2 * h)
     np.testing.assert_allclose(jac, numeric, rtol=0.0, atol=1e-5 * max(1.0, float(np.abs(numeric).max())))
+
+
+@settings(max_examples=40, deadline=None)
+@given(case=_clearing_cases(), mu=st.sampled_from([1e-6, 1e-3, 1.0]))
+def test_a_clearing_step_is_the_damped_step_of_all_its_rows(case, mu):
+    """The step leaves the rows of clear segments (zero, with zero Jacobian rows) out of its
+    normal equations: against the damped least-squares step of every row, solved here by
+    numpy, λ = mu·trace/min(rows, nx) as ``lsq.damped_step`` has it (inside the limits: no
+    variable is held by the active set)."""
+    robot, rows, sphere, kind, target = case
+    goal = 2.0
+    r, jac = _clearing_rows(robot, rows, target, kind, sphere, goal)
+    arrays = arrays_of(robot)
+    dx = np.empty(3 * len(robot.segments))
+    nx = kernels.clearing_step(arrays.blob, rows, target, pack_clear_params(kind, goal, 0.0, 1e-6, 1), sphere, arrays.body, mu, dx)
+    m = r.shape[0]
+    if m <= nx:
+        normal = jac @ jac.T
+        want = -jac.T @ np.linalg.solve(normal + mu * np.trace(normal) / m * np.eye(m), r)
+    else:
+        normal = jac.T @ jac
+        want = -np.linalg.solve(normal + mu * np.trace(normal) / nx * np.eye(nx), jac.T @ r)
+    np.testing.assert_allclose(dx[:nx], want, rtol=1e-8, atol=1e-12 * max(1.0, float(np.abs(want).max())))

@@ -296,8 +296,9 @@ class ClearWork(NamedTuple):
     dx: np.ndarray  # (nx,) a step
     r: np.ndarray  # (rows,) the rows at x
     rt: np.ndarray  # (rows,) the rows at a trial point
+    ru: np.ndarray  # (rows,) the rows a step is computed with (those in force, first ``count`` of them)
     jac: np.ndarray  # (rows, nx) their Jacobian at x
-    use: np.ndarray  # (rows, nx) the Jacobian a step is computed with (the active set applied)
+    use: np.ndarray  # (rows, nx) the Jacobian a step is computed with (its rows in force, the active set applied)
     work: np.ndarray  # (k, k + 1), k = min(rows, nx): the normal equations
     cfg: np.ndarray  # (n, 3) the configuration being evaluated
     fx: np.ndarray  # (n + 1, 4, 4) the frames at x (``geometry.forward_frames``' layout)
@@ -311,11 +312,11 @@ def clear_work(cv, rows, cfg, base):
     """The ClearWork for these variables and rows; its configuration a copy of ``cfg`` (n, 3)."""
     k = max(min(rows, cv.nx), 1)
     vec = np.empty((3, cv.nx))
-    res = np.empty((2, rows))
+    res = np.empty((3, rows))
     jacs = np.empty((2, rows, cv.nx))
     frames = np.empty((2, cfg.shape[0] + 1, 4, 4))
     for r in range(4):
         for c in range(4):
             frames[0, 0, r, c] = frames[1, 0, r, c] = base[r, c]
-    return ClearWork(vec[0], vec[1], vec[2], res[0], res[1], jacs[0], jacs[1], np.empty((k, k + 1)), cfg.copy(), frames[0], frames[1],
+    return ClearWork(vec[0], vec[1], vec[2], res[0], res[1], res[2], jacs[0], jacs[1], np.empty((k, k + 1)), cfg.copy(), frames[0], frames[1],
                      np.empty((cfg.shape[0], 7)), np.empty((4, 4)))

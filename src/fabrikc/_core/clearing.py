@@ -4,11 +4,11 @@ clearance, the target kept.
 
 Damped Gauss–Newton (``lsq.damped_step``) on the clearing's rows (``clear_rows``: the target's,
 and one inequality row per segment, zero where its body keeps the goal, so a clear segment adds
-nothing to the step). The rows all vanish exactly at a clear solution; a redundant robot
-usually has one next to a colliding one. Their exact Jacobian is computed anew after every
-accepted step (a refused one keeps it and damps more); a variable on its limit keeps only the
-motions that stay inside it (the active set), and steps are projected into the limits. The
-caller verifies what it returns (forward kinematics and the clearance, computed again).
+nothing to the step and is left out of its normal equations). The rows all vanish exactly at a
+clear solution; a redundant robot usually has one next to a colliding one. Their exact Jacobian
+is computed anew after every accepted step; a refused step keeps it and damps more. A variable on its limit keeps only the motions that stay
+inside it (the active set), and steps are projected into the limits. The caller verifies what
+it returns (forward kinematics and the clearance, computed again).
 """
 
 from __future__ import annotations
@@ -72,11 +72,7 @@ def _descend(task, cv, cw, rows, max_steps):
             stale = False
         if not _step(task, cv, cw, rows, mu):
             break
-        for j in range(cv.nx):
-            cw.xt[j] = cw.x[j] + cw.dx[j]
-        project(cv, task.table, cw.xt)
-        trial_err = residual_rows(task, cv, cw, cw.xt, cw.rt, cw.ft)
-        trial = _merit(cw.rt, rows)
+        trial, trial_err = _trial(task, cv, cw, rows, 1.0)
         if trial < merit:
             copy1(cw.x, cw.xt, cv.nx)
             copy1(cw.r, cw.rt, rows)
@@ -92,12 +88,41 @@ def _descend(task, cv, cw, rows, max_steps):
 
 
 @leaf_kernel
+def _trial(task, cv, cw, rows, share):
+    """The trial point x + share·dx, projected into the limits, into cw.xt, its rows into cw.rt
+    and its frames into cw.ft: (its merit, its errors as ``residual_rows`` gives them)."""
+    for j in range(cv.nx):
+        cw.xt[j] = cw.x[j] + share * cw.dx[j]
+    project(cv, task.table, cw.xt)
+    err = residual_rows(task, cv, cw, cw.xt, cw.rt, cw.ft)
+    return _merit(cw.rt, rows), err
+
+
+@leaf_kernel
+def _rows_in_force(task, cv, cw, rows):
+    """The rows of a step into cw.use and cw.ru: the target's, and the clearance rows of the
+    segments short of the goal (a clear segment's row and its Jacobian's are zero: they would
+    only enlarge the normal equations). Returns their count."""
+    first = pose_rows(task.kind)
+    count = 0
+    for r in range(rows):
+        if r < first or cw.r[r] > 0.0:
+            for j in range(cv.nx):
+                cw.use[count, j] = cw.jac[r, j]
+            cw.ru[count] = cw.r[r]
+            count += 1
+    return count
+
+
+@leaf_kernel
 def _step(task, cv, cw, rows, mu):
-    """The damped step dx at x, computed again without the motions that would push a variable
-    on its limit outwards (the active set: a bending vector on its disc's rim keeps only its
-    motion along the rim, a length at an end of its range stays there)."""
-    copy2(cw.use, cw.jac)
-    if not damped_step(cw.use, cw.r, rows, cv.nx, mu, cw.dx, cw.work):
+    """The damped step dx at x on the rows in force, computed again without the motions that
+    would push a variable on its limit outwards (the active set: a bending vector on its disc's
+    rim keeps only its motion along the rim, a length at an end of its range stays there)."""
+    count = _rows_in_force(task, cv, cw, rows)
+    mu *= max(min(count, cv.nx), 1) / max(min(rows, cv.nx), 1)  # the damping of all the rows' normal equations (lsq.damped_step)
+    rows = count
+    if not damped_step(cw.use, cw.ru, rows, cv.nx, mu, cw.dx, cw.work):
         return False
     dropped = False
     for i in range(task.table.shape[0]):
@@ -116,7 +141,7 @@ def _step(task, cv, cw, rows, mu):
             for r in range(rows):
                 cw.use[r, k] = 0.0
             dropped = True
-    return not dropped or damped_step(cw.use, cw.r, rows, cv.nx, mu, cw.dx, cw.work)
+    return not dropped or damped_step(cw.use, cw.ru, rows, cv.nx, mu, cw.dx, cw.work)
 
 
 @kernel

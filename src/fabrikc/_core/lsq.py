@@ -24,7 +24,7 @@ def damped_step(jac, e, rows, nx, lam_rel, dx, work):
     k = rows if dual else nx
     tr = 0.0
     for a in range(k):
-        for b in range(k):
+        for b in range(a + 1):  # the normal matrix is symmetric: each product once
             acc = 0.0
             if dual:
                 for j in range(nx):
@@ -33,6 +33,7 @@ def damped_step(jac, e, rows, nx, lam_rel, dx, work):
                 for i in range(rows):
                     acc += jac[i, a] * jac[i, b]
             work[a, b] = acc
+            work[b, a] = acc
         if dual:
             work[a, k] = e[a]
         else:
