@@ -6,7 +6,8 @@ Damped Gauss–Newton (``lsq.damped_step``) on the clearing's rows (``clear_rows
 and one inequality row per segment, zero where its body keeps the goal, so a clear segment adds
 nothing to the step and is left out of its normal equations). The rows all vanish exactly at a
 clear solution; a redundant robot usually has one next to a colliding one. Their exact Jacobian
-is computed anew after every accepted step; a refused step keeps it and damps more. A variable on its limit keeps only the motions that stay
+is computed anew after every accepted step; where a step and half of it both fail, the Jacobian
+is kept and the step damped more. A variable on its limit keeps only the motions that stay
 inside it (the active set), and steps are projected into the limits. The caller verifies what
 it returns (forward kinematics and the clearance, computed again).
 """
@@ -73,6 +74,8 @@ def _descend(task, cv, cw, rows, max_steps):
         if not _step(task, cv, cw, rows, mu):
             break
         trial, trial_err = _trial(task, cv, cw, rows, 1.0)
+        if not trial < merit:  # the full step overshot: half of it, before damping more
+            trial, trial_err = _trial(task, cv, cw, rows, 0.5)
         if trial < merit:
             copy1(cw.x, cw.xt, cv.nx)
             copy1(cw.r, cw.rt, rows)
