@@ -61,7 +61,7 @@ def suites(quick: bool) -> dict[str, Callable[[Callable[[str], None]], Any]]:
         "dask": lambda say: scale.bench_dask(200_000 if quick else 10_000_000, say),
         "workspace": lambda say: scale.bench_workspace(16 if quick else 40, 32, say),
         "obstacles": lambda say: clear.bench_obstacles(10 if quick else 200, say),
-        "obstacle_poses": lambda say: clear.bench_obstacle_poses(5 if quick else 50, say),
+        "obstacle_poses": lambda say: clear.bench_obstacle_poses(10 if quick else 200, say),
         "poses": lambda say: pose.bench_poses(n // 2, n_timed, rng, say),
         "solve_all": lambda say: pose.bench_solve_all(5 if quick else 50, 512 if quick else 2048, say),
         "micsolver_demo": pose.bench_micsolver_demo,
