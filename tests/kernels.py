@@ -68,9 +68,9 @@ def bend_factors(theta):
 
 
 @njit
-def clearing_rows(blob, cfg, target, params, spheres, body, rows_out, jac_out):
-    """The clearing's rows at ``cfg`` and their Jacobian in its variables (``clear_rows.jacobian``);
-    returns nx (the target taken as given: unit direction and x axis)."""
+def _linearized(blob, cfg, target, params, spheres, body):
+    """The clearing prepared at ``cfg`` with its rows and their Jacobian formed (the target taken
+    as given: unit direction and x axis): (task, cv, cw, rows)."""
     base, table = read_blob(blob)
     aim = np.empty(TARGET_WIDTH)
     for i in range(TARGET_WIDTH):
@@ -78,6 +78,14 @@ def clearing_rows(blob, cfg, target, params, spheres, body, rows_out, jac_out):
     task, cv, cw, rows = clearing.prepare(table, base, aim, params, spheres, body, cfg)
     clear_rows.residual_rows(task, cv, cw, cw.x, cw.r, cw.fx)
     clear_rows.jacobian(task, cv, cw)
+    return task, cv, cw, rows
+
+
+@njit
+def clearing_rows(blob, cfg, target, params, spheres, body, rows_out, jac_out):
+    """The clearing's rows at ``cfg`` and their Jacobian in its variables (``clear_rows.jacobian``);
+    returns nx (the target taken as given: unit direction and x axis)."""
+    task, cv, cw, rows = _linearized(blob, cfg, target, params, spheres, body)
     for i in range(rows):
         rows_out[i] = cw.r[i]
         for j in range(cv.nx):
@@ -89,13 +97,7 @@ def clearing_rows(blob, cfg, target, params, spheres, body, rows_out, jac_out):
 def clearing_step(blob, cfg, target, params, spheres, body, mu, dx_out):
     """The clearing's damped step at ``cfg`` (``clearing._step``, its rows in force only) into
     dx_out; returns nx (the target taken as given: unit direction and x axis)."""
-    base, table = read_blob(blob)
-    aim = np.empty(TARGET_WIDTH)
-    for i in range(TARGET_WIDTH):
-        aim[i] = target[i]
-    task, cv, cw, rows = clearing.prepare(table, base, aim, params, spheres, body, cfg)
-    clear_rows.residual_rows(task, cv, cw, cw.x, cw.r, cw.fx)
-    clear_rows.jacobian(task, cv, cw)
+    task, cv, cw, rows = _linearized(blob, cfg, target, params, spheres, body)
     clearing._step(task, cv, cw, rows, mu)
     for j in range(cv.nx):
         dx_out[j] = cw.dx[j]
