@@ -96,9 +96,10 @@ def clearing_rows(blob, cfg, target, params, spheres, body, rows_out, jac_out):
 @njit
 def clearing_step(blob, cfg, target, params, spheres, body, mu, dx_out):
     """The clearing's damped step at ``cfg`` (``clearing._step``, its rows in force only) into
-    dx_out; returns nx (the target taken as given: unit direction and x axis)."""
+    dx_out; returns (nx, whether its normal equations were solved) (the target taken as given:
+    unit direction and x axis)."""
     task, cv, cw, rows = _linearized(blob, cfg, target, params, spheres, body)
-    clearing._step(task, cv, cw, rows, mu)
+    solved = clearing._step(task, cv, cw, rows, mu)
     for j in range(cv.nx):
         dx_out[j] = cw.dx[j]
-    return cv.nx
+    return cv.nx, solved

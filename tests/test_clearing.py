@@ -21,6 +21,7 @@ from fabrikc._compiled import arrays_of
 from fabrikc._core.clearing import clear_configuration
 from fabrikc._core.layout import DIRECTION_TOL, TargetKind, pack_clear_params
 from tests import kernels
+from tests.reference import numpy_damped_step
 from tests.test_obstacles import CRSOLVER
 
 _K = 4001  # backbone samples per segment
@@ -305,12 +306,7 @@ def test_a_clearing_step_is_the_damped_step_of_all_its_rows(case, mu):
     r, jac = _clearing_rows(robot, rows, target, kind, sphere, goal)
     arrays = arrays_of(robot)
     dx = np.empty(3 * len(robot.segments))
-    nx = kernels.clearing_step(arrays.blob, rows, target, pack_clear_params(kind, goal, 0.0, 1e-6, 1), sphere, arrays.body, mu, dx)
-    m = r.shape[0]
-    if m <= nx:
-        normal = jac @ jac.T
-        want = -jac.T @ np.linalg.solve(normal + mu * np.trace(normal) / m * np.eye(m), r)
-    else:
-        normal = jac.T @ jac
-        want = -np.linalg.solve(normal + mu * np.trace(normal) / nx * np.eye(nx), jac.T @ r)
+    nx, solved = kernels.clearing_step(arrays.blob, rows, target, pack_clear_params(kind, goal, 0.0, 1e-6, 1), sphere, arrays.body, mu, dx)
+    assert solved
+    want = numpy_damped_step(jac, r, mu)
     np.testing.assert_allclose(dx[:nx], want, rtol=1e-8, atol=1e-12 * max(1.0, float(np.abs(want).max())))

@@ -15,6 +15,7 @@ import fabrikc
 from fabrikc._compiled import arrays_of
 from fabrikc._core import chain, constraints, layout, lsq, strategy
 from fabrikc._core.layout import Fault, Info, KernelInfo, Param
+from tests.reference import numpy_damped_step
 
 # --- shims: the internal kernels have no CPython wrapper -------------------------------------
 
@@ -159,14 +160,7 @@ def test_damped_step_matches_numpy(rows, nx, lam_rel):
     dx = np.empty(nx)
     work = np.empty((max(rows, nx), max(rows, nx) + 1))
     assert _damped_step(jac, e, rows, lam_rel, dx, work)
-    if rows <= nx:  # dual form: -Jᵀ (J Jᵀ + λ I)⁻¹ e
-        normal = jac @ jac.T
-        lam = lam_rel * np.trace(normal) / rows + 1e-300
-        expected = -jac.T @ np.linalg.solve(normal + lam * np.eye(rows), e)
-    else:  # -(JᵀJ + λ I)⁻¹ Jᵀ e
-        normal = jac.T @ jac
-        lam = lam_rel * np.trace(normal) / nx + 1e-300
-        expected = -np.linalg.solve(normal + lam * np.eye(nx), jac.T @ e)
+    expected = numpy_damped_step(jac, e, lam_rel)
     np.testing.assert_allclose(dx, expected, rtol=1e-9, atol=1e-12)
 
 

@@ -27,6 +27,7 @@ from .clearance import segment_clearance
 from .geometry import frames_after_base, segment_transform
 from .jacobian import segment_rates
 from .layout import DIRECTION_TOL, Col, Kind, TargetKind
+from .lsq import normal_size
 from .vec3 import add, cross, mul, norm, sub
 
 __all__ = ["CLEAR_WEIGHT", "ClearTask", "ClearVars", "ClearWork", "clear_vars", "clear_work", "pack", "unpack", "project",
@@ -310,7 +311,7 @@ class ClearWork(NamedTuple):
 @kernel
 def clear_work(cv, rows, cfg, base):
     """The ClearWork for these variables and rows; its configuration a copy of ``cfg`` (n, 3)."""
-    k = max(min(rows, cv.nx), 1)
+    k = normal_size(rows, cv.nx)
     vec = np.empty((3, cv.nx))
     res = np.empty((3, rows))
     jacs = np.empty((2, rows, cv.nx))

@@ -23,7 +23,7 @@ from .arrays import copy1, copy2
 from .clear_rows import ClearTask, clear_vars, clear_work, jacobian, met, pack, pose_rows, project, residual_rows, unpack
 from .entry import checked_target
 from .layout import TARGET_WIDTH, Col, Fault, read_blob, read_clear_params
-from .lsq import damped_step
+from .lsq import damped_step, normal_size
 
 __all__ = ["clear_configuration", "prepare"]
 
@@ -123,9 +123,10 @@ def _step(task, cv, cw, rows, mu):
     would push a variable on its limit outwards (the active set: a bending vector on its disc's
     rim keeps only its motion along the rim, a length at an end of its range stays there)."""
     count = _rows_in_force(task, cv, cw, rows)
-    mu *= max(min(count, cv.nx), 1) / max(min(rows, cv.nx), 1)  # the damping of all the rows' normal equations (lsq.damped_step)
-    rows = count
-    if not damped_step(cw.use, cw.ru, rows, cv.nx, mu, cw.dx, cw.work):
+    # The rows left out are zero with zero Jacobian rows: the normal matrix's trace is that of
+    # all the rows, so damped_step's λ = mu·trace/normal_size is all the rows' λ with this mu.
+    mu *= normal_size(count, cv.nx) / normal_size(rows, cv.nx)
+    if not damped_step(cw.use, cw.ru, count, cv.nx, mu, cw.dx, cw.work):
         return False
     dropped = False
     for i in range(task.table.shape[0]):
@@ -134,17 +135,17 @@ def _step(task, cv, cw, rows, mu):
             t = math.sqrt(cw.x[b] ** 2 + cw.x[b + 1] ** 2)
             if t > 0.0 and t >= task.table[i, Col.BEND_WORK] * (1.0 - 1e-9) and cw.x[b] * cw.dx[b] + cw.x[b + 1] * cw.dx[b + 1] > 0.0:
                 ux, uy = cw.x[b] / t, cw.x[b + 1] / t
-                for r in range(rows):  # J ← J (I - u uᵀ) on this segment's two columns
+                for r in range(count):  # J ← J (I - u uᵀ) on this segment's two columns
                     radial = cw.use[r, b] * ux + cw.use[r, b + 1] * uy
                     cw.use[r, b] -= radial * ux
                     cw.use[r, b + 1] -= radial * uy
                 dropped = True
         k = cv.len_at[i]
         if k >= 0 and ((cw.x[k] <= cv.lo[k] and cw.dx[k] < 0.0) or (cw.x[k] >= cv.hi[k] and cw.dx[k] > 0.0)):
-            for r in range(rows):
+            for r in range(count):
                 cw.use[r, k] = 0.0
             dropped = True
-    return not dropped or damped_step(cw.use, cw.ru, rows, cv.nx, mu, cw.dx, cw.work)
+    return not dropped or damped_step(cw.use, cw.ru, count, cv.nx, mu, cw.dx, cw.work)
 
 
 @kernel

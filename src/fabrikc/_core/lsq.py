@@ -10,18 +10,25 @@ from __future__ import annotations
 
 from ._jit import inlined_kernel, leaf_kernel
 
-__all__ = ["damped_step", "step_from", "broyden_update"]
+__all__ = ["damped_step", "normal_size", "step_from", "broyden_update"]
+
+
+@inlined_kernel
+def normal_size(rows, nx):
+    """k = min(rows, nx), the size of :func:`damped_step`'s normal equations and the divisor of
+    its damping (at least 1: the size of a work array)."""
+    return max(min(rows, nx), 1)
 
 
 @leaf_kernel
 def damped_step(jac, e, rows, nx, lam_rel, dx, work):
     """dx = -Jᵀ (J Jᵀ + λ I)⁻¹ e (rows ≤ nx) or -(JᵀJ + λ I)⁻¹ Jᵀ e; λ = lam_rel·trace/k.
 
-    jac (≥ rows, nx), e (≥ rows,), work (≥ k, k+1) with k = min(rows, nx): the normal
-    equations solved by Gaussian elimination with partial pivoting. False if singular.
+    jac (≥ rows, nx), e (≥ rows,), work (≥ k, k+1) with k = normal_size(rows, nx) (rows ≥ 1):
+    the normal equations solved by Gaussian elimination with partial pivoting. False if singular.
     """
     dual = rows <= nx
-    k = rows if dual else nx
+    k = normal_size(rows, nx)
     tr = 0.0
     for a in range(k):
         for b in range(a + 1):  # the normal matrix is symmetric: each product once
