@@ -277,6 +277,27 @@ def test_the_path_is_planned_again_where_the_tracked_branch_ends(case1):
     assert 0 < len(changed) <= 400 and changed.min() >= 1000 and changed.max() < 1500
 
 
+def test_an_event_neither_tracked_branch_mends_is_planned_on_another_solution(case1):
+    """Seed 26's path: the tracker alone steps 2.4x the path's own largest step near waypoint
+    1200, and the branch after that event, tracked back, runs into a limit too, so no blend of
+    the two keeps within 2x. Another solution of a waypoint before the event (solve_all's),
+    tracked over it, is blended in instead: every step within 2x the path's own, every
+    waypoint a solution (checked by the reference kinematics) within the limits, the path
+    away from the event the tracker's own."""
+    cfgs, P, Z = smooth_path(case1, 21, 100, np.random.default_rng(26))
+    own = fabrikc.step_sizes(case1, cfgs[:-1], cfgs[1:]).max()
+    alone = fabrikc.solve_path(case1, P, Z, initial=cfgs[0], lookahead=False)
+    planned = fabrikc.solve_path(case1, P, Z, initial=cfgs[0])
+    assert alone.converged.all() and alone.step.max() > 2.3 * own
+    assert planned.converged.all() and not planned.jump.any() and planned.step.max() <= 2 * own
+    p, z = tip_poses(case1, planned.configurations)
+    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
+    assert (planned.configurations[:, :, 0] <= np.radians(90.0) + 1e-9).all()
+    assert np.allclose(planned.step[1:], fabrikc.step_sizes(case1, planned.configurations[:-1], planned.configurations[1:]))
+    changed = np.flatnonzero(np.abs(planned.configurations - alone.configurations).max(axis=(1, 2)) > 0)
+    assert 0 < len(changed) <= 400 and changed.min() >= 900 and changed.max() < 1400
+
+
 @settings(max_examples=50, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_bend_coordinates_are_undone_by_from_bend_coordinates(seed):

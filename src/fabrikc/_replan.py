@@ -19,7 +19,12 @@ known, the change of branch can be spread over the waypoints before it:
    roll the baseline does not meet, by FABRIKc; ``rows.solve_rows``);
 3. the plan replaces the tracked waypoints if it lowers the largest step there. Windows of
    FIRST_WINDOW, twice that, ... waypoints are tried, up to as far back as the later branch
-   goes; the first that keeps every step under the event threshold is kept, else the best.
+   goes; the first that keeps every step under the event threshold is kept, else the best;
+4. where the later branch too runs into a limit before the window it needs (no plan of the
+   two keeps under the threshold), the path may follow a third branch: other solutions of a
+   waypoint shortly before the event (``solve_all``'s) are tracked forwards over the event
+   until they meet the tracked path again, and backwards as far as they stay smooth; each
+   that is smooth all the way is a later branch for step 2.
 
 Every waypoint of a plan is a solution the kernels verified (forward kinematics and limits);
 the path's steps and jumps are measured afterwards on what is returned. The bench's smooth
@@ -64,6 +69,12 @@ MAX_EVENTS = 32
 #: how many of those on another branch are tracked back from.
 END_SOLUTIONS = 8
 END_TRIES = 3
+#: An event that no plan of the two tracked branches mends (both run into limits): the
+#: solutions of the waypoint RESAMPLE_BACK before it asked of ``solve_all``, and how many of
+#: those on other branches are tracked over the event (at most BACK waypoints past it).
+RESAMPLE_BACK = 32
+RESAMPLE_SOLUTIONS = 32
+RESAMPLE_TRIES = 8
 
 
 class Tracked(NamedTuple):
@@ -143,6 +154,14 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
             best = plan
         if best is not None and best[0] <= threshold:
             break
+    if best is None or best[0] > threshold:
+        for e, branch in _resampled(robot, path, event, threshold):
+            for w0 in _windows(a, branch.first):
+                plan = _joined(robot, path, (w0, a, e), branch)
+                if plan is not None and (best is None or plan[0] < best[0]):
+                    best = plan
+            if best is not None and best[0] <= threshold:
+                break
     if best is None:
         return 0
     peak, w0, cfg, info = best
@@ -161,28 +180,72 @@ def _with_row(cfg: np.ndarray, k: int, row: np.ndarray) -> np.ndarray:
 
 
 def _other_ends(robot: Robot, path: Tracked, a: int, threshold: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Up to END_TRIES solutions of the last waypoint (``solve_all``, nearest first to the
-    solution before the event at a) that differ from the tracked one by more than the
-    threshold: (configuration (n, 3), info (N_INFO,)), each verified by a solve from itself."""
+    """Up to END_TRIES solutions of the last waypoint (:func:`_other_solutions`, nearest first
+    to the solution before the event at a) on other branches than the tracked one."""
+    n = path.cfg.shape[0]
+    return _other_solutions(robot, path, (n - 1, path.cfg[a - 1]), threshold, (END_SOLUTIONS, END_TRIES))
+
+
+def _other_solutions(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], threshold: float,
+                     counts: tuple[int, int]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Solutions of waypoint k (``at``: k and the configuration they are ranked nearest to)
+    that differ from the tracked one by more than the threshold: of ``solve_all``'s first
+    counts[0], up to counts[1], as (configuration (n, 3), info (N_INFO,)), each verified by a
+    solve from itself."""
     from ._orientation import row_target
     from ._solve_all import solve_all
 
-    last = path.targets[-1]
-    direction, orientation = row_target(last, int(path.params[Param.HAS_DIR]))
+    k, near = at
+    row = path.targets[k]
+    direction, orientation = row_target(row, int(path.params[Param.HAS_DIR]))
     try:
-        found = solve_all(robot, last[:3], direction, orientation=orientation, initial=path.cfg[a - 1], max_solutions=END_SOLUTIONS,
+        found = solve_all(robot, row[:3], direction, orientation=orientation, initial=near, max_solutions=counts[0],
                           tol=float(path.params[Param.TOL])).configurations
-    except InputError:  # a robot solve_all does not take (too many variables for its starts): no other ends
+    except InputError:  # a robot solve_all does not take (too many variables for its starts): no others
         return []
-    other = [c for c in found if step_sizes(robot, path.cfg[-1], c) > threshold][:END_TRIES]
+    other = [c for c in found if step_sizes(robot, path.cfg[k], c) > threshold][: counts[1]]
     if not other:
         return []
     starts = np.ascontiguousarray(np.array(other))
+    rows = np.ascontiguousarray(np.repeat(row[None], len(other), axis=0))
     cfg = np.empty(starts.shape)
     info = np.empty((len(other), N_INFO))
-    solve_rows(arrays_of(robot).blob, np.ascontiguousarray(np.repeat(last[None], len(other), axis=0)), starts, _nearest(path.params), cfg, info)
-    ok = _converged(Tracked(np.repeat(last[None], len(other), axis=0), cfg, info, path.start, path.params))
-    return [(cfg[k], info[k]) for k in np.flatnonzero(ok)]
+    solve_rows(arrays_of(robot).blob, rows, starts, _nearest(path.params), cfg, info)
+    ok = _converged(Tracked(rows, cfg, info, path.start, path.params))
+    return [(cfg[j], info[j]) for j in np.flatnonzero(ok)]
+
+
+def _resampled(robot: Robot, path: Tracked, event: tuple[int, int], threshold: float) -> list[tuple[int, "Branch"]]:
+    """Branches through the event (waypoints a..b) that the tracked path did not take: other
+    solutions of waypoint k = a - RESAMPLE_BACK (:func:`_other_solutions`), each tracked
+    forwards until it meets the tracked path again after the event (within the threshold, at
+    waypoint e), smooth all the way, and backwards from k as far as it stays smooth. Returns
+    (e, the Branch of waypoints first..e-1) for each; none where the meeting would lie more
+    than BACK waypoints past the event or at the path's end."""
+    a, b = event
+    n = path.cfg.shape[0]
+    k = max(a - RESAMPLE_BACK, 1)
+    top = min(n, b + 1 + BACK)
+    limit = threshold * BRANCH_FACTOR
+    out = []
+    for start, start_info in _other_solutions(robot, path, (k, path.cfg[k]), threshold, (RESAMPLE_SOLUTIONS, RESAMPLE_TRIES)):
+        rows = np.ascontiguousarray(path.targets[k + 1 : top])
+        cfg = np.empty((rows.shape[0], *path.cfg.shape[1:]))
+        info = np.empty((rows.shape[0], N_INFO))
+        solve_chain(arrays_of(robot).blob, rows, initial_array(robot, start, check_finite=False), path.params, cfg, info)
+        ahead = Tracked(rows, cfg, info, start, path.params)
+        smooth = _converged(ahead) & (_steps(robot, ahead) <= limit)
+        met = np.flatnonzero(step_sizes(robot, cfg, path.cfg[k + 1 : top]) <= threshold)
+        met = met[met > b - k - 1]  # meets the tracked path after the event
+        if met.size == 0 or not smooth[: met[0] + 1].all():
+            continue
+        e = k + 1 + int(met[0])
+        view = path._replace(cfg=_with_row(path.cfg, k, start))
+        back = _later_branch(robot, view, (max(k - BACK, 1), k), limit, None)
+        first, before_cfg, before_info = (k, cfg[:0], info[:0]) if back is None else (back.first, back.cfg, back.info)
+        out.append((e, Branch(first, np.concatenate([before_cfg, start[None], cfg[: e - k - 1]]),
+                              np.concatenate([before_info, start_info[None], info[: e - k - 1]]), True)))
+    return out
 
 
 class Branch(NamedTuple):
