@@ -238,10 +238,12 @@ def _path_spread(res: dict[str, Any]) -> list[str]:
          f"{first['waypoints']} waypoints each), untimed, by `solve_path` and by the tracker alone: the paths within the step goal, "
          "the paths that flag a jump, success over all their waypoints, and each path's largest step over its own; then "
          f"{first.get('held_out', 0)} paths of seeds held out from the choice of the look-ahead's constants (seeds 37–"
-         f"{36 + first.get('held_out', 0)}; the constants were chosen on seeds 1–36); then paths ten times finer (0.1 % of the "
+         f"{36 + first.get('held_out', 0)}; the constants were chosen on seeds 1–36); then {first.get('fresh', 0)} paths of seeds "
+         f"85–{84 + first.get('fresh', 0)}, first solved after the look-ahead's third branches (`fabrikc._replan`, step 4) were "
+         "designed on failures among seeds 1–84; then paths ten times finer (0.1 % of the "
          "ranges apart, as a 1 kHz loop sees a slow motion, seeds 1–4, 2000 waypoints each).\n",
-         "| robot | paths within 2× | tracker alone | paths with a jump | tracker alone | success | ratios (sorted) | held out: within 2× | tracker alone | with a jump | tracker alone | success | finer: within 2× | finer: ratios |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "| robot | paths within 2× | tracker alone | paths with a jump | tracker alone | success | ratios (sorted) | held out: within 2× | tracker alone | with a jump | tracker alone | success | fresh: within 2× | with a jump | success | finer: within 2× | finer: ratios |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for key, e in rows.items():
         ratios = ", ".join(f"{r:.2f}" for r in sorted(e["ratios"]))
         slow = e.get("slow_ratios")  # results from before the finer paths were measured have none
@@ -252,8 +254,10 @@ def _path_spread(res: dict[str, Any]) -> list[str]:
             alone = (str(e["tracker_within_goal"]), str(e["tracker_with_jumps"]))
         else:
             held, alone = "– | – | – | – | –", ("–", "–")
+        fresh = (f"{e['fresh_within_goal']} of {e['fresh']} | {e['fresh_with_jumps']} | {e['fresh_success']:.4f}" if "fresh" in e
+                 else "– | – | –")
         L.append(f"| {key} | {e['within_goal']} of {e['paths']} | {alone[0]} | {e['with_jumps']} | {alone[1]} | {e['success']:.4f} | {ratios} | "
-                 f"{held} | {finer[0]} | {finer[1]} |")
+                 f"{held} | {fresh} | {finer[0]} | {finer[1]} |")
     return L + [""]
 
 

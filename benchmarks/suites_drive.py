@@ -189,6 +189,10 @@ class PathSpread:
     held_out_success: float
     tracker_held_out_within_goal: int
     tracker_held_out_with_jumps: int
+    fresh: int  # paths of seeds FRESH, not looked at when the look-ahead's third branches were designed
+    fresh_within_goal: int
+    fresh_with_jumps: int
+    fresh_success: float
 
 
 @dataclass(frozen=True)
@@ -227,14 +231,17 @@ def bench_path_spread(n_waypoints, seeds, report) -> dict[str, PathSpread]:
     for name, robot in _robots().items():
         bench = _spread(robot, range(1, seeds + 1), n_waypoints)
         held = _spread(robot, HELD_OUT if seeds >= 12 else HELD_OUT[:4], n_waypoints)
+        fresh = _spread(robot, FRESH if seeds >= 12 else FRESH[:4], n_waypoints)
         slow = [_followed(robot, smooth_path(robot, 3, 1000, np.random.default_rng(seed)))[3] for seed in range(1, SLOW_PATHS + 1)]
         row = PathSpread(seeds, n_waypoints * 100 - 100, bench.success, bench.within_goal, bench.with_jumps, bench.ratios, slow,
                          sum(r <= 2.0 for r in slow), bench.tracker_within_goal, bench.tracker_with_jumps,
-                         len(held.ratios), held.within_goal, held.with_jumps, held.success, held.tracker_within_goal, held.tracker_with_jumps)
+                         len(held.ratios), held.within_goal, held.with_jumps, held.success, held.tracker_within_goal, held.tracker_with_jumps,
+                         len(fresh.ratios), fresh.within_goal, fresh.with_jumps, fresh.success)
         out[name] = row
         report(f"path spread {name}: {row.within_goal}/{seeds} paths within 2x (tracker alone {row.tracker_within_goal}), "
                f"{row.with_jumps} with a jump, success {row.success:.4f}; held out: {row.held_out_within_goal}/{row.held_out} "
-               f"(tracker alone {row.tracker_held_out_within_goal}), {row.held_out_with_jumps} with a jump; "
+               f"(tracker alone {row.tracker_held_out_within_goal}), {row.held_out_with_jumps} with a jump; fresh: "
+               f"{row.fresh_within_goal}/{row.fresh} ({row.fresh_with_jumps} with a jump); "
                f"ten times finer: {row.slow_within_goal}/{SLOW_PATHS} within 2x")
     return out
 
@@ -244,6 +251,9 @@ SLOW_PATHS = 4
 #: Seeds of paths held out from the choice of the look-ahead's constants (``fabrikc._replan``:
 #: chosen on seeds 1-36).
 HELD_OUT = range(37, 85)
+#: Seeds of paths first solved after the look-ahead's third branches (``fabrikc._replan``,
+#: step 4) were designed, on failures among seeds 1-84.
+FRESH = range(85, 181)
 
 
 def _followed(robot, cfgs, lookahead=True):

@@ -33,6 +33,7 @@ paths (``benchmarks/suites_drive.py``) chose the constants; paths of other seeds
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import NamedTuple
 
 import numpy as np
@@ -75,6 +76,8 @@ END_TRIES = 3
 RESAMPLE_BACK = 32
 RESAMPLE_SOLUTIONS = 32
 RESAMPLE_TRIES = 8
+#: Waypoints a third branch is tracked forwards at a time, looking for where it meets the path.
+AHEAD = 64
 
 
 class Tracked(NamedTuple):
@@ -215,37 +218,56 @@ def _other_solutions(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], th
     return [(cfg[j], info[j]) for j in np.flatnonzero(ok)]
 
 
-def _resampled(robot: Robot, path: Tracked, event: tuple[int, int], threshold: float) -> list[tuple[int, "Branch"]]:
+def _resampled(robot: Robot, path: Tracked, event: tuple[int, int], threshold: float) -> Iterator[tuple[int, "Branch"]]:
     """Branches through the event (waypoints a..b) that the tracked path did not take: other
     solutions of waypoint k = a - RESAMPLE_BACK (:func:`_other_solutions`), each tracked
     forwards until it meets the tracked path again after the event (within the threshold, at
-    waypoint e), smooth all the way, and backwards from k as far as it stays smooth. Returns
+    waypoint e), smooth all the way, and backwards from k as far as it stays smooth. Yields
     (e, the Branch of waypoints first..e-1) for each; none where the meeting would lie more
     than BACK waypoints past the event or at the path's end."""
     a, b = event
-    n = path.cfg.shape[0]
     k = max(a - RESAMPLE_BACK, 1)
-    top = min(n, b + 1 + BACK)
     limit = threshold * BRANCH_FACTOR
-    out = []
     for start, start_info in _other_solutions(robot, path, (k, path.cfg[k]), threshold, (RESAMPLE_SOLUTIONS, RESAMPLE_TRIES)):
-        rows = np.ascontiguousarray(path.targets[k + 1 : top])
-        cfg = np.empty((rows.shape[0], *path.cfg.shape[1:]))
-        info = np.empty((rows.shape[0], N_INFO))
-        solve_chain(arrays_of(robot).blob, rows, initial_array(robot, start, check_finite=False), path.params, cfg, info)
-        ahead = Tracked(rows, cfg, info, start, path.params)
-        smooth = _converged(ahead) & (_steps(robot, ahead) <= limit)
-        met = np.flatnonzero(step_sizes(robot, cfg, path.cfg[k + 1 : top]) <= threshold)
-        met = met[met > b - k - 1]  # meets the tracked path after the event
-        if met.size == 0 or not smooth[: met[0] + 1].all():
+        ahead = _tracked_ahead(robot, path, (k, start), (b, limit, threshold))
+        if ahead is None:
             continue
-        e = k + 1 + int(met[0])
+        e, cfg, info = ahead
         view = path._replace(cfg=_with_row(path.cfg, k, start))
         back = _later_branch(robot, view, (max(k - BACK, 1), k), limit, None)
         first, before_cfg, before_info = (k, cfg[:0], info[:0]) if back is None else (back.first, back.cfg, back.info)
-        out.append((e, Branch(first, np.concatenate([before_cfg, start[None], cfg[: e - k - 1]]),
-                              np.concatenate([before_info, start_info[None], info[: e - k - 1]]), True)))
-    return out
+        yield e, Branch(first, np.concatenate([before_cfg, start[None], cfg]), np.concatenate([before_info, start_info[None], info]), True)
+
+
+def _tracked_ahead(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], bounds: tuple[int, float, float]) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """The path tracked forwards from waypoint k's solution ``start`` (``at``), AHEAD waypoints
+    at a time, until it meets the tracked path (within the threshold) after waypoint b
+    (``bounds``: b, the smooth steps' limit, the threshold): (e, the configurations (e-k-1, n, 3)
+    and infos of waypoints k+1..e-1), or None if it stops being smooth (a step over the limit,
+    or a waypoint not converged) first or meets it no sooner than BACK waypoints past b."""
+    k, start = at
+    b, limit, threshold = bounds
+    top = min(path.cfg.shape[0], b + 1 + BACK)
+    cfgs, infos, lo, last = [], [], k + 1, start
+    while lo < top:
+        hi = min(lo + AHEAD, top)
+        rows = np.ascontiguousarray(path.targets[lo:hi])
+        cfg = np.empty((hi - lo, *path.cfg.shape[1:]))
+        info = np.empty((hi - lo, N_INFO))
+        solve_chain(arrays_of(robot).blob, rows, initial_array(robot, last, check_finite=False), path.params, cfg, info)
+        chunk = Tracked(rows, cfg, info, last, path.params)
+        rough = np.flatnonzero(~(_converged(chunk) & (_steps(robot, chunk) <= limit)))
+        met = np.flatnonzero((step_sizes(robot, cfg, path.cfg[lo:hi]) <= threshold) & (np.arange(lo, hi) > b))
+        if met.size and (rough.size == 0 or met[0] < rough[0]):
+            cfgs.append(cfg[: met[0]])
+            infos.append(info[: met[0]])
+            return lo + int(met[0]), np.concatenate(cfgs), np.concatenate(infos)
+        if rough.size:
+            return None
+        cfgs.append(cfg)
+        infos.append(info)
+        lo, last = hi, cfg[-1]
+    return None
 
 
 class Branch(NamedTuple):
