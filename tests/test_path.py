@@ -258,22 +258,37 @@ def test_plot_plays_a_path(tmp_path, capsys, case2, ext):
     assert capsys.readouterr().err == "fabrikc plot: --path plays a .gif or an .html, got 'x.png'\n"
 
 
+def _planned_and_alone(robot, seed):
+    """Seed ``seed``'s path (2000 waypoints) by solve_path with and without the look-ahead:
+    (the path's own largest step, the tracker alone's PathResult, the planned one's), the
+    planned path checked: every waypoint converged and a solution (the reference kinematics),
+    within 90° bends, no jump, every step within 2x the path's own and as step_sizes gives it."""
+    cfgs, P, Z = smooth_path(robot, 21, 100, np.random.default_rng(seed))
+    own = fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max()
+    alone = fabrikc.solve_path(robot, P, Z, initial=cfgs[0], lookahead=False)
+    planned = fabrikc.solve_path(robot, P, Z, initial=cfgs[0])
+    assert alone.converged.all()
+    assert planned.converged.all() and not planned.jump.any() and planned.step.max() <= 2 * own
+    p, z = tip_poses(robot, planned.configurations)
+    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
+    assert (planned.configurations[:, :, 0] <= np.radians(90.0) + 1e-9).all()
+    assert np.allclose(planned.step[1:], fabrikc.step_sizes(robot, planned.configurations[:-1], planned.configurations[1:]))
+    return own, alone, planned
+
+
+def _changed(alone, planned):
+    """The waypoints whose planned solution is not the tracker's own."""
+    return np.flatnonzero(np.abs(planned.configurations - alone.configurations).max(axis=(1, 2)) > 0)
+
+
 def test_the_path_is_planned_again_where_the_tracked_branch_ends(case1):
     """Seed 2's path: the tracker alone slides along a limit before waypoint 1400, steps of
     about 6x the path's own. solve_path's look-ahead joins the branch after the slide over the
     waypoints before it: every step within 2x the path's own, every waypoint a solution (checked
     by the reference kinematics), and the path away from the slide the tracker's own."""
-    cfgs, P, Z = smooth_path(case1, 21, 100, np.random.default_rng(2))
-    own = fabrikc.step_sizes(case1, cfgs[:-1], cfgs[1:]).max()
-    alone = fabrikc.solve_path(case1, P, Z, initial=cfgs[0], lookahead=False)
-    planned = fabrikc.solve_path(case1, P, Z, initial=cfgs[0])
-    assert alone.converged.all() and alone.step.max() > 4 * own
-    assert planned.converged.all() and not planned.jump.any() and planned.step.max() <= 2 * own
-    p, z = tip_poses(case1, planned.configurations)
-    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
-    assert (planned.configurations[:, :, 0] <= np.radians(90.0) + 1e-9).all()
-    assert np.allclose(planned.step[1:], fabrikc.step_sizes(case1, planned.configurations[:-1], planned.configurations[1:]))
-    changed = np.flatnonzero(np.abs(planned.configurations - alone.configurations).max(axis=(1, 2)) > 0)
+    own, alone, planned = _planned_and_alone(case1, 2)
+    assert alone.step.max() > 4 * own
+    changed = _changed(alone, planned)
     assert 0 < len(changed) <= 400 and changed.min() >= 1000 and changed.max() < 1500
 
 
@@ -284,17 +299,9 @@ def test_an_event_neither_tracked_branch_mends_is_planned_on_another_solution(ca
     tracked over it, is blended in instead: every step within 2x the path's own, every
     waypoint a solution (checked by the reference kinematics) within the limits, the path
     away from the event the tracker's own."""
-    cfgs, P, Z = smooth_path(case1, 21, 100, np.random.default_rng(26))
-    own = fabrikc.step_sizes(case1, cfgs[:-1], cfgs[1:]).max()
-    alone = fabrikc.solve_path(case1, P, Z, initial=cfgs[0], lookahead=False)
-    planned = fabrikc.solve_path(case1, P, Z, initial=cfgs[0])
-    assert alone.converged.all() and alone.step.max() > 2.3 * own
-    assert planned.converged.all() and not planned.jump.any() and planned.step.max() <= 2 * own
-    p, z = tip_poses(case1, planned.configurations)
-    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
-    assert (planned.configurations[:, :, 0] <= np.radians(90.0) + 1e-9).all()
-    assert np.allclose(planned.step[1:], fabrikc.step_sizes(case1, planned.configurations[:-1], planned.configurations[1:]))
-    changed = np.flatnonzero(np.abs(planned.configurations - alone.configurations).max(axis=(1, 2)) > 0)
+    own, alone, planned = _planned_and_alone(case1, 26)
+    assert alone.step.max() > 2.3 * own
+    changed = _changed(alone, planned)
     assert 0 < len(changed) <= 400 and changed.min() >= 900 and changed.max() < 1400
 
 
