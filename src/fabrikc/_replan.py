@@ -157,12 +157,14 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
             best = plan
         if best is not None and best[0] <= threshold:
             break
-    if best is None or best[0] > threshold:
+    if b + 1 < n and (best is None or best[0] > threshold):  # a third branch must meet the path after the event
         for e, branch in _resampled(robot, path, event, threshold):
             for w0 in _windows(a, branch.first):
                 plan = _joined(robot, path, (w0, a, e), branch)
                 if plan is not None and (best is None or plan[0] < best[0]):
                     best = plan
+                if best is not None and best[0] <= threshold:
+                    break
             if best is not None and best[0] <= threshold:
                 break
     if best is None:
@@ -218,13 +220,13 @@ def _other_solutions(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], th
     return [(cfg[j], info[j]) for j in np.flatnonzero(ok)]
 
 
-def _resampled(robot: Robot, path: Tracked, event: tuple[int, int], threshold: float) -> Iterator[tuple[int, "Branch"]]:
+def _resampled(robot: Robot, path: Tracked, event: tuple[int, int], threshold: float) -> Iterator[tuple[int, Branch]]:
     """Branches through the event (waypoints a..b) that the tracked path did not take: other
     solutions of waypoint k = a - RESAMPLE_BACK (:func:`_other_solutions`), each tracked
     forwards until it meets the tracked path again after the event (within the threshold, at
     waypoint e), smooth all the way, and backwards from k as far as it stays smooth. Yields
-    (e, the Branch of waypoints first..e-1) for each; none where the meeting would lie more
-    than BACK waypoints past the event or at the path's end."""
+    (e, the Branch of waypoints first..e-1) for each that meets it at most BACK waypoints past
+    the event, before the path ends."""
     a, b = event
     k = max(a - RESAMPLE_BACK, 1)
     limit = threshold * BRANCH_FACTOR
@@ -244,7 +246,7 @@ def _tracked_ahead(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], boun
     at a time, until it meets the tracked path (within the threshold) after waypoint b
     (``bounds``: b, the smooth steps' limit, the threshold): (e, the configurations (e-k-1, n, 3)
     and infos of waypoints k+1..e-1), or None if it stops being smooth (a step over the limit,
-    or a waypoint not converged) first or meets it no sooner than BACK waypoints past b."""
+    or a waypoint not converged) first or does not meet it within BACK waypoints past b."""
     k, start = at
     b, limit, threshold = bounds
     top = min(path.cfg.shape[0], b + 1 + BACK)
