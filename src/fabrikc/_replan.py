@@ -140,13 +140,14 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
     """The best plan around the event (waypoints a..b) written into the path if it lowers the
     largest step there; returns the waypoints replaced. An event that runs to the path's end
     has no solution after it: the later branch is tracked back from other solutions of the
-    last waypoint (:func:`_other_ends`)."""
+    last waypoint (:func:`_other_solutions`: up to END_TRIES, nearest first to the solution
+    before the event)."""
     a, b = event
     n = path.cfg.shape[0]
     ok = _converged(path)
     ends: list[tuple[int, tuple[np.ndarray, np.ndarray] | None]] = [(b + later, None) for later in LATER if b + later < n and ok[b + later]]
     if b + 1 >= n:
-        ends = [(n - 1, end) for end in _other_ends(robot, path, a, threshold)]
+        ends = [(n - 1, end) for end in _other_solutions(robot, path, (n - 1, path.cfg[a - 1]), threshold, (END_SOLUTIONS, END_TRIES))]
     best = None
     for e, end in ends:
         view = path if end is None else path._replace(cfg=_with_row(path.cfg, e, end[0]))
@@ -159,12 +160,7 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
             break
     if b + 1 < n and (best is None or best[0] > threshold):  # a third branch must meet the path after the event
         for e, branch in _resampled(robot, path, event, threshold):
-            for w0 in _windows(a, branch.first):
-                plan = _joined(robot, path, (w0, a, e), branch)
-                if plan is not None and (best is None or plan[0] < best[0]):
-                    best = plan
-                if best is not None and best[0] <= threshold:
-                    break
+            best = _best_joined(robot, path, ((a, e), threshold), branch, (best, set()))
             if best is not None and best[0] <= threshold:
                 break
     if best is None:
@@ -182,13 +178,6 @@ def _with_row(cfg: np.ndarray, k: int, row: np.ndarray) -> np.ndarray:
     out = cfg.copy()
     out[k] = row
     return out
-
-
-def _other_ends(robot: Robot, path: Tracked, a: int, threshold: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Up to END_TRIES solutions of the last waypoint (:func:`_other_solutions`, nearest first
-    to the solution before the event at a) on other branches than the tracked one."""
-    n = path.cfg.shape[0]
-    return _other_solutions(robot, path, (n - 1, path.cfg[a - 1]), threshold, (END_SOLUTIONS, END_TRIES))
 
 
 def _other_solutions(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], threshold: float,
@@ -253,12 +242,8 @@ def _tracked_ahead(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], boun
     cfgs, infos, lo, last = [], [], k + 1, start
     while lo < top:
         hi = min(lo + AHEAD, top)
-        rows = np.ascontiguousarray(path.targets[lo:hi])
-        cfg = np.empty((hi - lo, *path.cfg.shape[1:]))
-        info = np.empty((hi - lo, N_INFO))
-        solve_chain(arrays_of(robot).blob, rows, initial_array(robot, last, check_finite=False), path.params, cfg, info)
-        chunk = Tracked(rows, cfg, info, last, path.params)
-        rough = np.flatnonzero(~(_converged(chunk) & (_steps(robot, chunk) <= limit)))
+        cfg, info, smooth = _chained(robot, path, (path.targets[lo:hi], last), limit)
+        rough = np.flatnonzero(~smooth)
         met = np.flatnonzero((step_sizes(robot, cfg, path.cfg[lo:hi]) <= threshold) & (np.arange(lo, hi) > b))
         if met.size and (rough.size == 0 or met[0] < rough[0]):
             cfgs.append(cfg[: met[0]])
@@ -297,20 +282,31 @@ def _plan_from(robot: Robot, path: Tracked, span: tuple[int, int], threshold: fl
         branch = _later_branch(robot, path, (max(a - extent, 1), e), threshold * BRANCH_FACTOR, branch)
         if branch is None:
             return best
-        for w0 in _windows(a, branch.first):
-            if w0 in tried:
-                continue
-            tried.add(w0)
-            plan = _joined(robot, path, (w0, a, e), branch)
-            if plan is None:
-                continue
-            if best is None or plan[0] < best[0]:
-                best = plan
-            if plan[0] <= threshold:
-                return best
+        best = _best_joined(robot, path, ((a, e), threshold), branch, (best, tried))
+        if best is not None and best[0] <= threshold:
+            return best
         if branch.done or extent >= BACK:
             return best
         extent *= 4
+
+
+def _best_joined(robot: Robot, path: Tracked, goal: tuple[tuple[int, int], float], branch: Branch,
+                 kept: tuple[tuple[float, int, np.ndarray, np.ndarray] | None, set[int]]) -> tuple[float, int, np.ndarray, np.ndarray] | None:
+    """The best of the plan so far and the plans joining ``branch`` by the windows before a
+    (``goal``: (a, e) and the threshold; ``kept``: the plan so far, or None, and the windows
+    already tried, added to here), up to the first under the threshold (:func:`_joined`)."""
+    (a, e), threshold = goal
+    best, tried = kept
+    for w0 in _windows(a, branch.first):
+        if w0 in tried:
+            continue
+        tried.add(w0)
+        plan = _joined(robot, path, (w0, a, e), branch)
+        if plan is not None and (best is None or plan[0] < best[0]):
+            best = plan
+        if best is not None and best[0] <= threshold:
+            break
+    return best
 
 
 def _joined(robot: Robot, path: Tracked, span: tuple[int, int, int], branch: Branch) -> tuple[float, int, np.ndarray, np.ndarray] | None:
@@ -348,12 +344,7 @@ def _later_branch(robot: Robot, path: Tracked, span: tuple[int, int], limit: flo
     top, start = (e, path.cfg[e]) if branch is None else (branch.first, branch.cfg[0])
     if branch is not None and (branch.done or lo >= top):
         return branch
-    rows = np.ascontiguousarray(path.targets[lo:top][::-1])
-    cfg = np.empty((rows.shape[0], *path.cfg.shape[1:]))
-    info = np.empty((rows.shape[0], N_INFO))
-    solve_chain(arrays_of(robot).blob, rows, initial_array(robot, start, check_finite=False), path.params, cfg, info)
-    back = Tracked(rows, cfg, info, start, path.params)
-    smooth = _converged(back) & (_steps(robot, back) <= limit)
+    cfg, info, smooth = _chained(robot, path, (path.targets[lo:top][::-1], start), limit)
     count = int(np.argmin(smooth)) if not smooth.all() else smooth.shape[0]
     if branch is None and count == 0:
         return None
@@ -362,6 +353,18 @@ def _later_branch(robot: Robot, path: Tracked, span: tuple[int, int], limit: flo
     if branch is not None:
         new_cfg, new_info = np.concatenate([new_cfg, branch.cfg]), np.concatenate([new_info, branch.info])
     return Branch(top - count, np.ascontiguousarray(new_cfg), np.ascontiguousarray(new_info), done)
+
+
+def _chained(robot: Robot, path: Tracked, rows_from: tuple[np.ndarray, np.ndarray], limit: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Target rows (k, TARGET_WIDTH) tracked in their order from ``start`` (``rows_from``) as the
+    path was (``rows.solve_chain``): their configurations (k, n, 3), infos (k, N_INFO), and
+    whether each converged with a step from the one before (from start) within ``limit``."""
+    rows, start = np.ascontiguousarray(rows_from[0]), rows_from[1]
+    cfg = np.empty((rows.shape[0], *path.cfg.shape[1:]))
+    info = np.empty((rows.shape[0], N_INFO))
+    solve_chain(arrays_of(robot).blob, rows, initial_array(robot, start, check_finite=False), path.params, cfg, info)
+    chained = Tracked(rows, cfg, info, start, path.params)
+    return cfg, info, _converged(chained) & (_steps(robot, chained) <= limit)
 
 
 def _blend(robot: Robot, path: Tracked, window: tuple[int, int], later: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
