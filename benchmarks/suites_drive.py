@@ -95,7 +95,7 @@ def _timed_loop():
     (about 30 ns a reading): each waypoint's own time inside the loop. Compiled once, here only."""
     import numba
 
-    from fabrikc._core.layout import read_blob
+    from fabrikc._core.problem import view_of
     from fabrikc._core.rows import chain_row, path_loop
 
     clock = _clock()
@@ -103,13 +103,13 @@ def _timed_loop():
 
     @numba.njit(error_model="numpy")
     def loop(blob, targets, start, params, cfg_out, info_out, ns):
-        base, table = read_blob(blob)
-        state = path_loop(table, start, params)
+        robot = view_of(blob)
+        state = path_loop(robot.table, start, params)
         now = np.zeros(2, dtype=np.int64)
         for j in range(targets.shape[0]):
             clock(monotonic, now.ctypes.data)
             t0 = now[0] * 1_000_000_000 + now[1]
-            chain_row(table, base, targets[j], state, cfg_out[j], info_out[j])
+            chain_row(robot, targets[j], state, cfg_out[j], info_out[j])
             clock(monotonic, now.ctypes.data)
             ns[j] = now[0] * 1_000_000_000 + now[1] - t0
 

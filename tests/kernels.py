@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from fabrikc._core import chain, clear_rows, clearance, clearing, constraints, geometry, jacobian, proofs, target
-from fabrikc._core.layout import TARGET_WIDTH, read_blob
+from fabrikc._core import chain, clear_rows, clearance, clearing, constraints, geometry, jacobian, problem, proofs, shell, target
+from fabrikc._core.layout import TARGET_WIDTH, MethodCode, SolveOptions, read_blob
 
 
 @njit
@@ -40,6 +40,26 @@ def pair_unreachable(table, base, p, z, tol):
     lim = constraints.limits_of(table, topo)
     tgt = target.Target(p, z, True, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), False)
     return proofs.pair_unreachable(table, topo, lim, base, tgt, tol)
+
+
+@njit
+def _problem(blob, p, z, tol):
+    """The Problem of a robot blob and a target with a direction (world frame)."""
+    robot = problem.view_of(blob)
+    n = robot.table.shape[0]
+    out = problem.Outputs(np.zeros((n, 3)), np.empty(0), np.empty((0, 1)), np.empty((0, n, 3)))
+    tgt = target.Target(p, z, True, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), False)
+    return problem.problem_of(robot, tgt, SolveOptions(tol, 1000, MethodCode.FABRIKC.value, 0.0), out)
+
+
+@njit
+def shell_unreachable(blob, p, z, tol):
+    return shell.shell_unreachable(_problem(blob, p, z, tol))
+
+
+@njit
+def wrist_unreachable(blob, p, z, tol):
+    return proofs.wrist_unreachable(_problem(blob, p, z, tol))
 
 
 @njit

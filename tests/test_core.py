@@ -226,9 +226,12 @@ def test_robot_blob_round_trip(case2):
     base, table = _read_blob(arrays.blob)
     np.testing.assert_array_equal(base, arrays.base)
     np.testing.assert_array_equal(table, arrays.table)
-    b2, t2 = layout.unpack_blob(layout.pack_blob(base, table))
+    band = np.arange(6.0).reshape(3, 2)
+    b2, t2, k2 = layout.unpack_blob(layout.pack_blob(base, table, band))
     np.testing.assert_array_equal(b2, base)
     np.testing.assert_array_equal(t2, table)
+    np.testing.assert_array_equal(k2, band)
+    assert layout.unpack_blob(arrays.blob)[2].shape == (0, 2)  # case 2 has no shell band
     assert table.shape == (5, layout.N_COLS)
     assert [layout.Kind(k) for k in table[:, layout.Col.KIND]] == [layout.Kind.PRISMATIC, layout.Kind.CONTINUUM, layout.Kind.RIGID, layout.Kind.CONTINUUM, layout.Kind.RIGID]
     np.testing.assert_allclose(table[1, layout.Col.BEND_LIMIT], math.radians(90.0))

@@ -13,6 +13,7 @@ import numpy as np
 
 from ._core.geometry import LINK_CAP
 from ._core.layout import Kind, output_size, pack_blob
+from ._core.shell import shell_band
 from ._model import Robot, SegmentType
 from ._options import default_tol
 
@@ -25,7 +26,7 @@ KIND_OF = {SegmentType.CONTINUUM: Kind.CONTINUUM, SegmentType.RIGID: Kind.RIGID,
 class RobotArrays(NamedTuple):
     """A robot as the kernels take it (every array read-only)."""
 
-    blob: np.ndarray  # (n + 4, N_COLS): the base frame over the table (layout.pack_blob)
+    blob: np.ndarray  # (4 + n + K, N_COLS): the base frame over the table over the shell band (layout.pack_blob)
     table: np.ndarray  # (n, N_COLS): one row per segment (layout.Col)
     base: np.ndarray  # (4, 4): the base frame
     straight: np.ndarray  # (n, 3): the straight start [θ, δ, L] (Robot.straight)
@@ -52,7 +53,7 @@ def _build(robot: Robot) -> RobotArrays:
     base = np.eye(4)
     base[:3, :3] = np.array(robot.base_rotation)
     base[:3, 3] = robot.base_position
-    blob = pack_blob(base, table)
+    blob = pack_blob(base, table, shell_band(table))  # the band: 70 ms for the paper's case 1, once
     straight = robot.straight()._rows
     body = np.array([s.radius for s in robot.segments], dtype=float)
     for arr in (table, base, blob, body):

@@ -24,7 +24,7 @@ from .chain import angles_from_chain, cfg_from_params, topology
 from .constraints import limits_of
 from .layout import DIRECTION_TOL, N_INFO, TARGET_WIDTH, TargetKind, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, KernelInfo, MethodCode, Param, SolveOptions, Unreachable, read_blob, read_params, read_snapshot, write_info
 from .paper import paper_space, solve_paper
-from .problem import Outputs, Problem, Records, problem_of
+from .problem import Outputs, Problem, Records, problem_of, view_of
 from .strategy import fabrikc_space, solve_fabrikc
 from .target import target_of
 from .tracking import TRACK_GUARD, TRACK_GUARD_FLOOR, track, track_space
@@ -106,12 +106,13 @@ class Prepared(NamedTuple):
 
 
 @inlined_kernel
-def _prepare(table, base, start, values, params, out, info):
-    """The problem of a checked target row (TARGET_WIDTH,): params (N_PARAMS,) read, the default start fitted."""
+def _prepare(robot, start, values, params, out, info):
+    """The problem of a robot (problem.RobotView) and a checked target row (TARGET_WIDTH,):
+    params (N_PARAMS,) read, the default start fitted."""
     kind, default, opts = read_params(params)
     # A writable copy either way: one array type below, so one compiled version of each kernel.
-    start = default_start(table, base, start, values) if default else start.copy()
-    return Prepared(problem_of(table, base, target_of(values, kind), opts, out), start, values, info)
+    start = default_start(robot.table, robot.base, start, values) if default else start.copy()
+    return Prepared(problem_of(robot, target_of(values, kind), opts, out), start, values, info)
 
 
 @inlined_kernel
@@ -147,8 +148,8 @@ def _solve_any(pr):
 def _packed(blob, start, out, values, options):
     """The per-call entries' checks: (fault value, Prepared). ``values``: the target's
     TARGET_WIDTH floats; ``options``: (kind, tol, max_iter, method, default) as the entries take them."""
-    base, table = read_blob(blob)
-    n = table.shape[0]
+    robot = view_of(blob)
+    n = robot.table.shape[0]
     info = out[:N_INFO]
     for i in range(N_INFO):
         info[i] = 0.0
@@ -168,7 +169,7 @@ def _packed(blob, start, out, values, options):
                 fault = Fault.START_NOT_FINITE
     info[Info.ITER] = fault.value
     outs = Outputs(out[N_INFO : N_INFO + 3 * n].reshape((n, 3)), out[N_INFO + 3 * n :], np.empty((0, 1)), np.empty((0, n, 3)))
-    return fault.value, _prepare(table, base, start, target, params, outs, info)
+    return fault.value, _prepare(robot, start, target, params, outs, info)
 
 
 # The per-call entries, one per method so that a first call compiles only its own method.
@@ -225,15 +226,15 @@ def trace_one(blob: Array, values: Array, start: Array, params: Array, hist: Arr
     """Solve the target row values (TARGET_WIDTH,) by params (layout.pack_params), recording the joint chain
     after every phase into ``trace``, and the error and the configuration at the start and
     after every iteration into ``hist`` and ``steps``. Returns (cfg, info)."""
-    base, table = read_blob(blob)
-    cfg = np.zeros((table.shape[0], 3))
+    robot = view_of(blob)
+    cfg = np.zeros((robot.table.shape[0], 3))
     info = np.zeros(N_INFO)
     target = np.empty(TARGET_WIDTH)
     fault = checked_target(values, int(params[Param.HAS_DIR]), target)
     if fault != Fault.NONE:
         info[Info.ITER] = fault.value
         return cfg, info
-    _solve_any(_prepare(table, base, start, target, params, Outputs(cfg, hist, trace, steps), info))
+    _solve_any(_prepare(robot, start, target, params, Outputs(cfg, hist, trace, steps), info))
     return cfg, info
 
 
@@ -250,14 +251,14 @@ def path_space(table):
 
 
 @kernel
-def path_row(table, base, target, start, params, out, info, ts):
+def path_row(robot, target, start, params, out, info, ts):
     """One waypoint of a path (``rows.solve_chain``) from ``start``, the last converged
     solution: by the tracker (``tracking.track``; ts: :func:`path_space`) where the start is
     a solution's and the method FABRIKc's, verified like any solve; by the whole solver from
     the same start where the tracker does not meet the target (or the start is the default
     one). An answer that moves more than TRACK_GUARD × the last waypoint's step is compared
     with the nearest one damped least squares finds from the same start (:func:`_nearer`)."""
-    pr = _prepare(table, base, start, target, params, out, info)
+    pr = _prepare(robot, start, target, params, out, info)
     pb = pr.pb
     tracking = params[Param.DEFAULT_START] == 0.0 and pb.opts.method == MethodCode.FABRIKC.value and pb.topo.m > 0 and pb.unreachable == Unreachable.NO.value
     met = False
@@ -268,7 +269,7 @@ def path_row(table, base, target, start, params, out, info, ts):
     if not (met and info_converged(info, pb.opts.tol)):
         _solve_any(pr)
     if tracking and info_converged(info, pb.opts.tol):
-        step = step_size(table, pr.start, pb.out.cfg)
+        step = step_size(pb.table, pr.start, pb.out.cfg)
         last = ts.last[0]
         if last >= 0.0 and step > TRACK_GUARD * max(last, TRACK_GUARD_FLOOR) and not pb.tgt.has_roll:
             step = _nearer(pr, step)
@@ -284,7 +285,7 @@ def _nearer(pr, step):
     kept_cfg = pb.out.cfg.copy()
     kept_info = pr.info.copy()
     opts = SolveOptions(pb.opts.tol, pb.opts.max_iter, MethodCode.DLS.value, pb.opts.switch)
-    dls = Prepared(Problem(pb.table, pb.topo, pb.lim, pb.base, pb.tgt, opts, pb.out, pb.unreachable), pr.start, pr.target, pr.info)
+    dls = Prepared(Problem(pb.table, pb.topo, pb.lim, pb.base, pb.band, pb.tgt, opts, pb.out, pb.unreachable), pr.start, pr.target, pr.info)
     kinfo, _rec = solve_baseline(dls.pb, baseline_space(pb.lim, pb.tgt.has_dir), pr.start, Records(0, 0))
     _report(dls, kinfo)
     if info_converged(pr.info, pb.opts.tol):
@@ -313,9 +314,9 @@ def step_size(table, a, b):
 
 
 @kernel
-def solve_row(table, base, target, start, params, out, info):
-    """One row of a batch (``rows.solve_range``), by the method that params name."""
-    _solve_any(_prepare(table, base, start, target, params, out, info))
+def solve_row(robot, target, start, params, out, info):
+    """One row of a batch (``rows.solve_range``) for a robot (problem.RobotView), by the method that params name."""
+    _solve_any(_prepare(robot, start, target, params, out, info))
 
 
 @entry_kernel

@@ -1,7 +1,8 @@
 """Every flat form shared between Python and the kernels, each defined once here.
 
 - the robot blob: the 4x4 base frame (rows 0–3, columns 0–3) over the robot table,
-  one row per segment with the columns of :class:`Col`;
+  one row per segment with the columns of :class:`Col`, then the shell band's K rows
+  (``shell.shell_band``: columns 0 and 1; K in row 0, column 4);
 - the solve parameters, indexed by :class:`Param`, and a clearing's, by :class:`ClearParam`;
 - a solve's output: ``[info (Info) | configuration (n, 3) row-major | history]``;
 - fault codes of the input checks (:class:`Fault`), with their messages beside them;
@@ -58,6 +59,7 @@ __all__ = [
     "fault_message",
     "write_info",
     "read_blob",
+    "read_band",
     "write_snapshot",
     "read_snapshot",
 ]
@@ -226,17 +228,21 @@ class SolveOptions(NamedTuple):
 # ---------------------------------------------------------------------------
 
 
-def pack_blob(base: np.ndarray, table: np.ndarray) -> np.ndarray:
-    """The robot blob (n+4, N_COLS): the 4x4 base frame over the (n, N_COLS) table."""
-    blob = np.zeros((table.shape[0] + 4, N_COLS))
+def pack_blob(base: np.ndarray, table: np.ndarray, band: np.ndarray) -> np.ndarray:
+    """The robot blob (4+n+K, N_COLS): the 4x4 base frame over the (n, N_COLS) table over the (K, 2) band."""
+    n, k = table.shape[0], band.shape[0]
+    blob = np.zeros((4 + n + k, N_COLS))
     blob[:4, :4] = base
-    blob[4:] = table
+    blob[0, 4] = k
+    blob[4 : 4 + n] = table
+    blob[4 + n :, :2] = band
     return blob
 
 
-def unpack_blob(blob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(base (4, 4), table (n, N_COLS)) of a robot blob."""
-    return blob[:4, :4], blob[4:]
+def unpack_blob(blob: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(base (4, 4), table (n, N_COLS), band (K, 2)) of a robot blob."""
+    end = blob.shape[0] - int(blob[0, 4])
+    return blob[:4, :4], blob[4:end], blob[end:, :2]
 
 
 def pack_params(kind: int, tol: float, max_iter: int, method: int, default_start: bool) -> np.ndarray:
@@ -313,7 +319,7 @@ def fault_message(code: int, position: list[float], direction: list[float]) -> s
 @inlined_kernel
 def read_blob(blob):
     """(base (4, 4), table (n, N_COLS)) copies of a robot blob, as the solvers take them."""
-    n = blob.shape[0] - 4
+    n = blob.shape[0] - 4 - int(blob[0, 4])
     base = np.empty((4, 4))
     table = np.empty((n, N_COLS))
     for r in range(4):
@@ -323,6 +329,12 @@ def read_blob(blob):
         for c in range(N_COLS):
             table[i, c] = blob[4 + i, c]
     return base, table
+
+
+@inlined_kernel
+def read_band(blob):
+    """The shell band (K, 2) of a robot blob: a view, not a copy."""
+    return blob[blob.shape[0] - int(blob[0, 4]) :, 0:2]
 
 
 @leaf_kernel

@@ -16,12 +16,12 @@ from .chain import Topology, angles_from_chain, cfg_from_params, chain_from_para
 from .geometry import bend_frame, bend_of_direction, to_local
 from .constraints import Limits, clip_gap, limits_of
 from .proofs import unreachable
-from .layout import MethodCode, SolveOptions, write_snapshot
+from .layout import MethodCode, SolveOptions, read_band, read_blob, write_snapshot
 from .reaching import backward_phase, forward_phase
 from .target import Target, aim_of
 from .vec3 import dot, row, sub
 
-__all__ = ["Problem", "Outputs", "Records", "problem_of", "limited", "note_step", "begin", "reach_recorded", "straight_only", "write_configuration"]
+__all__ = ["RobotView", "view_of", "Problem", "Outputs", "Records", "problem_of", "limited", "note_step", "begin", "reach_recorded", "straight_only", "write_configuration"]
 
 
 class Outputs(NamedTuple):
@@ -33,14 +33,30 @@ class Outputs(NamedTuple):
     steps: np.ndarray  # (rows ≥ 0, n, 3) the configuration at the start and after every iteration
 
 
+class RobotView(NamedTuple):
+    """A robot as a solve reads it from its blob (``layout.pack_blob``)."""
+
+    base: np.ndarray  # (4, 4) base frame
+    table: np.ndarray  # (n, N_COLS) robot table (layout.Col)
+    band: np.ndarray  # (K, 2) the shell band (shell.shell_band; K = 0 where it does not apply)
+
+
+@inlined_kernel
+def view_of(blob):
+    """The RobotView of a robot blob (base and table copied, the band a view)."""
+    base, table = read_blob(blob)
+    return RobotView(base, table, read_band(blob))
+
+
 class Problem(NamedTuple):
-    """One solve: the robot (table, topology, limits, base frame), the target, the options,
-    and where its configuration and records go (empty history and trace when not wanted)."""
+    """One solve: the robot (table, topology, limits, base frame, shell band), the target, the
+    options, and where its configuration and records go (empty history and trace when not wanted)."""
 
     table: np.ndarray  # (n, N_COLS) robot table (layout.Col)
     topo: Topology
     lim: Limits
     base: np.ndarray  # (4, 4) base frame
+    band: np.ndarray  # (K, 2) the shell band (RobotView.band)
     tgt: Target
     opts: SolveOptions
     out: Outputs
@@ -55,10 +71,12 @@ class Records(NamedTuple):
 
 
 @inlined_kernel
-def problem_of(table, base, tgt, opts, out):
+def problem_of(robot, tgt, opts, out):
+    """The Problem of a robot (RobotView) and a target."""
+    table, base = robot.table, robot.base
     topo = topology(table)
     lim = limits_of(table, topo)
-    return Problem(table, topo, lim, base, tgt, opts, out, unreachable(table, base, tgt, opts.tol, lim))
+    return Problem(table, topo, lim, base, robot.band, tgt, opts, out, unreachable(table, base, tgt, opts.tol, lim))
 
 
 @inlined_kernel

@@ -7,7 +7,9 @@
 - ``pair_unreachable`` (at the first stall, after the wrist): exact for a robot of two
   continuum segments of fixed length with fixed straight segments after the first (a feed
   before it allowed): a branch and bound over the last segment's bend, the first segment
-  and the feed then following in closed form.
+  and the feed then following in closed form;
+- ``shell.shell_unreachable`` (at the first stall, last): for three continuum segments of
+  fixed length, the last segment's base misses the band the first two segments' end lies in.
 
 Each says "no" only where no configuration inside the limits (as ``check.verify`` reads
 them) meets the target within the tolerances; otherwise the solver searches on.

@@ -24,8 +24,8 @@ from numba import prange, types
 from ._jit import entry_kernel, inlined_kernel, parallel_kernel
 from .arrays import copy2
 from .entry import info_converged, path_row, path_space, solve_row
-from .layout import Param, read_blob
-from .problem import Outputs
+from .layout import Param
+from .problem import Outputs, view_of
 
 Array = np.ndarray
 
@@ -50,12 +50,12 @@ def solve_range(blob: Array, targets: Array, starts: Array, params: Array, cfg_o
     """Rows lo..hi-1 of a batch: target row j (TARGET_WIDTH,) from starts[j % S] (starts
     (S, n, 3): one start for all, or one per row as ``solve_all`` gives them) into cfg_out[j]
     (n, 3) and info_out[j] (N_INFO,), by the method that params (N_PARAMS,) name. Returns 0."""
-    base, table = read_blob(blob)
+    robot = view_of(blob)
     hist = np.empty(0)
     trace = np.empty((0, 1))
-    steps = np.empty((0, table.shape[0], 3))
+    steps = np.empty((0, robot.table.shape[0], 3))
     for j in range(lo, hi):
-        solve_row(table, base, targets[j], starts[j % starts.shape[0]], params, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
+        solve_row(robot, targets[j], starts[j % starts.shape[0]], params, Outputs(cfg_out[j], hist, trace, steps), info_out[j])
     return 0
 
 
@@ -124,10 +124,10 @@ def solve_chain(blob: Array, targets: Array, start: Array, params: Array, cfg_ou
     """A path: checked target rows (N, TARGET_WIDTH) in order into cfg_out (N, n, 3) and
     info_out (N, N_INFO), each from the last converged solution before it (until one
     converges, from start (n, 3) as params say), as a control loop follows it."""
-    base, table = read_blob(blob)
-    loop = path_loop(table, start, params)
+    robot = view_of(blob)
+    loop = path_loop(robot.table, start, params)
     for j in range(targets.shape[0]):
-        chain_row(table, base, targets[j], loop, cfg_out[j], info_out[j])
+        chain_row(robot, targets[j], loop, cfg_out[j], info_out[j])
 
 
 class PathLoop(NamedTuple):
@@ -150,11 +150,11 @@ def path_loop(table, start, params):
 
 
 @inlined_kernel
-def chain_row(table, base, target, loop, cfg, info):
-    """One waypoint of a path (``entry.path_row``) from ``loop.current``, the last converged
+def chain_row(robot, target, loop, cfg, info):
+    """One waypoint of a path (``entry.path_row``) for a robot (problem.RobotView) from ``loop.current``, the last converged
     solution, into cfg (n, 3) and info (N_INFO,); where it converges, its solution becomes
     ``loop.current`` and ``loop.given`` no longer asks for the default start."""
-    path_row(table, base, target, loop.current, loop.given, Outputs(cfg, loop.hist, loop.trace, loop.steps), info, loop.ts)
+    path_row(robot, target, loop.current, loop.given, Outputs(cfg, loop.hist, loop.trace, loop.steps), info, loop.ts)
     if info_converged(info, loop.given[Param.TOL]):
         copy2(loop.current, cfg)
         loop.given[Param.DEFAULT_START] = 0.0

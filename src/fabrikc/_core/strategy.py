@@ -36,6 +36,7 @@ from .finish import FinishSpace, finish, finish_space, goal_error
 from .layout import DIRECTION_TOL, KernelInfo, MethodCode, SolveOptions, Unreachable
 from .problem import Outputs, Problem, Records, begin, reach_recorded, straight_only, write_configuration
 from .proofs import pair_unreachable, wrist_unreachable
+from .shell import shell_unreachable
 from .target import roll_error
 from .vec3 import angle, row
 
@@ -223,7 +224,7 @@ def _run(pb, ws, pr, err):
 @leaf_kernel
 def _proved_unreachable(pb):
     """Whether the target's direction provably cannot be met where its position is (``proofs``)."""
-    return wrist_unreachable(pb) or pair_unreachable(pb.table, pb.topo, pb.lim, pb.base, pb.tgt, pb.opts.tol)
+    return wrist_unreachable(pb) or pair_unreachable(pb.table, pb.topo, pb.lim, pb.base, pb.tgt, pb.opts.tol) or shell_unreachable(pb)
 
 
 @inlined_kernel
@@ -281,7 +282,7 @@ def _escape(pb, ws, pr):
         return np.inf, pr
     opts = SolveOptions(pb.opts.tol, min(ESCAPE_ITER, pb.opts.max_iter - pr.it), MethodCode.DLS.value, pb.opts.switch)
     out = Outputs(ws.esc_cfg, pb.out.hist, pb.out.trace, pb.out.steps)  # its answer here, its iterations recorded with the rest
-    info, rec = run_baseline(Problem(pb.table, pb.topo, pb.lim, pb.base, pb.tgt, opts, out, pb.unreachable), ws.run_start, pr.rec)
+    info, rec = run_baseline(Problem(pb.table, pb.topo, pb.lim, pb.base, pb.band, pb.tgt, opts, out, pb.unreachable), ws.run_start, pr.rec)
     pr = Progress(pr.it + info.iterations, pr.polish, pr.restarts, pr.best_err, rec, pr.proof)
     params_from_cfg(pb.table, pb.topo, pb.lim, ws.esc_cfg, ws.ch)
     for k in range(pb.topo.m):

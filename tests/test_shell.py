@@ -1,0 +1,115 @@
+"""The shell proof (``fabrikc._core.shell``): the band holds every end of a three-segment
+robot's first two segments (forward kinematics of random and limit configurations), a
+target some configuration meets is never refused, and the targets it refuses are answered
+at the first stall and missed by least squares from elsewhere too."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import fabrikc
+from fabrikc import Robot, Segment
+from fabrikc._compiled import arrays_of
+from fabrikc._core import layout, shell
+from tests import kernels
+from tests.test_proofs import _limit_configurations, _rotation
+
+
+def _pair(p, z) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    return tuple(float(v) for v in p), tuple(float(v) for v in z)
+
+
+def _refused(robot: Robot, p, z) -> bool:
+    a = arrays_of(robot)
+    return bool(kernels.shell_unreachable(a.blob, *_pair(p, z), a.default_tol))
+
+
+def _band(robot: Robot) -> np.ndarray:
+    return layout.unpack_blob(arrays_of(robot).blob)[2]
+
+
+@st.composite
+def shell_robots(draw) -> Robot:
+    """Three continuum segments of fixed length, any bend limits, a random base frame."""
+    segs = tuple(Segment.continuum(draw(st.floats(5.0, 100.0)), draw(st.floats(5.0, 180.0))) for _ in range(3))
+    position = tuple(draw(st.floats(-100.0, 100.0)) for _ in range(3))
+    return Robot(segs, base_position=position, base_rotation=_rotation(draw))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(robot=shell_robots(), seed=st.integers(0, 2**32 - 1))
+def test_the_band_holds_every_end_of_the_first_two_segments(robot, seed):
+    band = _band(robot)
+    assert band.shape == (shell.BAND_BINS, 2)
+    base = fabrikc.forward(robot, robot.straight()).frames[0]
+    for cfg in _limit_configurations(robot, np.random.default_rng(seed), 200):
+        end = fabrikc.forward(robot, cfg).frames[2][:3, 3]
+        local = base[:3, :3].T @ (end - base[:3, 3])  # in the base frame
+        r = float(np.linalg.norm(local))
+        k = min(shell.BAND_BINS - 1, int(math.acos(max(-1.0, min(1.0, local[2] / r))) * shell.BAND_BINS / math.pi))
+        assert band[k, 0] <= r <= band[k, 1], (cfg, r, band[k])
+
+
+def test_the_band_of_straight_and_full_bends_in_one_plane():
+    # Straight, the first two segments end at L1 + L2 on the base axis; nothing lies farther.
+    # Both bent by 90° in one plane, the end lies at polar angle π/4 + (π/4 + π/2)… in the
+    # plane: the first chord 2 L1/π·√2 at 45°, the second 2 L2/π·√2 at 135° from the axis.
+    robot = Robot((Segment.continuum(50.0, 90.0), Segment.continuum(40.0, 90.0), Segment.continuum(30.0, 90.0)))
+    band, radius = _band(robot), shell.BAND_RADIUS * 90.0
+    assert band[0, 0] <= 90.0 <= band[0, 1] <= 90.0 + radius
+    assert np.all(band[np.isfinite(band[:, 1]), 1] <= 90.0 + radius)
+    c1, c2 = 2 * 50.0 * math.sqrt(2) / math.pi, 2 * 40.0 * math.sqrt(2) / math.pi
+    end = np.array([c1 * math.sin(math.pi / 4) + c2 * math.sin(3 * math.pi / 4), c1 * math.cos(math.pi / 4) + c2 * math.cos(3 * math.pi / 4)])
+    r, gamma = float(np.hypot(*end)), math.atan2(end[0], end[1])
+    k = int(gamma * shell.BAND_BINS / math.pi)
+    assert band[k, 0] <= r <= band[k, 1]
+    far = int((gamma + 2 * radius / r) * shell.BAND_BINS / math.pi) + 1
+    assert np.all(np.isinf(band[far:, 0]))  # no end of the two lies farther from the axis
+
+
+def test_the_band_applies_only_to_three_fixed_length_continuum_segments(case1, case2):
+    assert _band(case1).shape == (shell.BAND_BINS, 2)
+    for robot in (
+        case2,
+        Robot((Segment.continuum(40.0, 90.0),) * 2),
+        Robot((Segment.continuum(40.0, 90.0),) * 4),
+        Robot((Segment.continuum((40.0, 60.0), 90.0), Segment.continuum(60.0, 90.0), Segment.continuum(60.0, 90.0))),
+        Robot((Segment.continuum(40.0, 90.0), Segment.rigid(10.0), Segment.continuum(60.0, 90.0), Segment.continuum(60.0, 90.0))),
+    ):
+        assert _band(robot).shape == (0, 2)
+        assert not _refused(robot, [0.0, 0.0, 500.0], [0.0, 0.0, -1.0])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(robot=shell_robots(), seed=st.integers(0, 2**32 - 1))
+def test_a_target_some_configuration_meets_is_never_refused(robot, seed):
+    rng = np.random.default_rng(seed)
+    tol = arrays_of(robot).default_tol
+    for cfg in _limit_configurations(robot, rng, 25):
+        tip = fabrikc.forward(robot, cfg).tip
+        p, z = tip[:3, 3], tip[:3, 2]
+        assert not _refused(robot, p, z), cfg
+        # just within the tolerances of it (0.9 tol, 0.9e-6 rad): a solve may still converge there
+        step, axis = rng.normal(size=3), np.cross(z, rng.normal(size=3))
+        turned = math.cos(0.9e-6) * z + math.sin(0.9e-6) * axis / np.linalg.norm(axis)
+        assert not _refused(robot, p + 0.9 * tol * step / np.linalg.norm(step), turned), cfg
+
+
+def test_directions_the_wrist_cannot_refuse_are_answered_at_the_first_stall(case1):
+    rng = np.random.default_rng(12)
+    positions, _ = fabrikc.random_targets(case1, 600, rng)
+    directions = rng.normal(size=(600, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    blob, tol = arrays_of(case1).blob, arrays_of(case1).default_tol
+    only = [i for i in range(600) if _refused(case1, positions[i], directions[i]) and not kernels.wrist_unreachable(blob, *_pair(positions[i], directions[i]), tol)]
+    assert len(only) >= 10  # refused by the shell, not by the wrist before it
+    for i in only[:10]:
+        result = fabrikc.solve(case1, positions[i], directions[i])
+        assert not result.converged and result.reason == "outside the bending limits"
+        assert result.restarts == 1  # the first stall, not the whole budget
+        for cfg in fabrikc.random_configurations(case1, 3, rng):  # nor does least squares from elsewhere
+            assert not fabrikc.solve(case1, positions[i], directions[i], method="dls", initial=cfg).converged
