@@ -34,10 +34,14 @@ def _band(robot: Robot) -> np.ndarray:
 
 @st.composite
 def shell_robots(draw) -> Robot:
-    """Three continuum segments of fixed length, any bend limits, a random base frame."""
+    """Three continuum segments of fixed length, any bend limits, a random base frame (at
+    times orthonormal only to the 1e-6 a robot accepts)."""
     segs = tuple(Segment.continuum(draw(st.floats(5.0, 100.0)), draw(st.floats(5.0, 180.0))) for _ in range(3))
     position = tuple(draw(st.floats(-100.0, 100.0)) for _ in range(3))
-    return Robot(segs, base_position=position, base_rotation=_rotation(draw))
+    rotation = np.array(_rotation(draw))
+    if draw(st.booleans()):
+        rotation = rotation + 3e-7 * np.array([[draw(st.floats(-1.0, 1.0)) for _ in range(3)] for _ in range(3)])
+    return Robot(segs, base_position=position, base_rotation=tuple(map(tuple, rotation)))
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -69,6 +73,43 @@ def test_the_band_of_straight_and_full_bends_in_one_plane():
     assert band[k, 0] <= r <= band[k, 1]
     far = int((gamma + 2 * radius / r) * shell.BAND_BINS / math.pi) + 1
     assert np.all(np.isinf(band[far:, 0]))  # no end of the two lies farther from the axis
+
+
+def test_a_cell_s_points_lie_within_its_covering_radius():
+    # shell_band's cells: α, β, ω within half-widths h of a centre; every point of the cell
+    # within (L1/2 + L2) h_α + (L2/2) h_β + L2 sin(β_hi/2) h_ω of the centre's (forward kinematics).
+    robot = Robot((Segment.continuum(20.0, 170.0), Segment.continuum(70.0, 170.0), Segment.continuum(30.0, 90.0)))
+    rng = np.random.default_rng(2)
+
+    def end(alpha, beta, omega):
+        cfg = np.array([[alpha, 0.0, 20.0], [beta, omega, 70.0], [0.0, 0.0, 30.0]])
+        return fabrikc.forward(robot, cfg).frames[2][:3, 3]
+
+    worst = 0.0
+    for _ in range(300):
+        h = rng.uniform(0.0, 0.3, 3)
+        centre = rng.uniform([h[0], h[1], h[2] - math.pi], [math.radians(170) - h[0], math.radians(170) - h[1], math.pi - h[2]])
+        radius = (10.0 + 70.0) * h[0] + 35.0 * h[1] + 70.0 * math.sin(min(centre[1] + h[1], math.pi) / 2) * h[2]
+        for corner in rng.uniform(-1.0, 1.0, (8, 3)):
+            point = centre + np.sign(corner) * h if rng.random() < 0.5 else centre + corner * h
+            worst = max(worst, float(np.linalg.norm(end(*point) - end(*centre))) / radius)
+    assert 0.5 < worst <= 1.0  # the bound holds, and is not loose by more than a factor of two
+
+
+def test_the_margin_keeps_a_base_within_the_tolerance_of_the_band():
+    # A band that is a ball of radius R about the base: the proof then refuses exactly where
+    # every base of the last segment lies farther than R (and its cells resolve the gap).
+    # Pointing radially outwards from (0, 0, P), bent by at most 0.006° (a few cells then
+    # resolve a tolerance), the nearest base is the straight one, at P − L3.
+    robot = Robot((Segment.continuum(50.0, 90.0), Segment.continuum(40.0, 90.0), Segment.continuum(30.0, 0.006)))
+    a = arrays_of(robot)
+    base, table, _band_of = layout.unpack_blob(a.blob)
+    nearest = 200.0 - 30.0
+    for gap, refused in ((0.9 * a.default_tol, False), (0.0, False), (-0.5, False), (2.0 * a.default_tol, True), (0.5, True)):
+        ball = np.column_stack([np.zeros(shell.BAND_BINS), np.full(shell.BAND_BINS, nearest - gap)])
+        blob = layout.pack_blob(base, table, ball)
+        blob.setflags(write=False)
+        assert bool(kernels.shell_unreachable(blob, (0.0, 0.0, 200.0), (0.0, 0.0, 1.0), a.default_tol)) is refused, gap
 
 
 def test_the_band_applies_only_to_three_fixed_length_continuum_segments(case1, case2):

@@ -96,7 +96,7 @@ def wrist_unreachable(pb):
         rest += lim.gmax[g]
     for k in range(m - 1):
         rest += lim.Lmax[k]
-    theta_max = pb.table[pb.topo.cidx[m - 1], Col.BEND_LIMIT]
+    theta_max = pb.table[pb.topo.cidx[m - 1], Col.BEND_LIMIT] + BEND_SLACK
     lo, hi = lim.Lmin[m - 1], lim.Lmax[m - 1]
     n_theta, n_len, n_feed = 32, (4 if hi > lo else 0), (16 if lim.gmax[0] > lim.gmin[0] else 0)
     best = np.inf
@@ -114,6 +114,8 @@ def wrist_unreachable(pb):
                 s_tail = min(max(-axial, lim.gmin[m]), lim.gmax[m])
                 best = min(best, math.hypot(axial + s_tail, rho - L * one_minus_cos_over(th)))
     margin = hi * 0.5 * theta_max / n_theta + 0.5 * (hi - lo) / max(n_len, 1) + 0.5 * (lim.gmax[0] - lim.gmin[0]) / max(n_feed, 1)
+    # the tolerances: the direction's (the last segment and its tail turned about p*), the lengths' 1e-9 each (check.verify)
+    margin += DIRECTION_TOL * (hi + lim.gmax[m]) + 1e-9 * pb.table.shape[0]
     return best - margin > rest + pb.opts.tol
 
 

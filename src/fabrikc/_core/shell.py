@@ -42,6 +42,8 @@ BAND_BINS = 256
 #: The band's covering radius per unit length of the first two segments: every point they
 #: reach lies within this × (L₁ + L₂) of a sampled one (1/120: 0.75 mm on the paper's case 1).
 BAND_RADIUS = 1.0 / 120.0
+#: The band's bound on samples (about 0.1 s to build; the paper's case 1 needs 1,200,000).
+BAND_SAMPLES = 3_000_000
 #: The proof's bound on evaluated cells (about 20 µs), its stack of cells, its first grid.
 SHELL_EVALS = 1000
 SHELL_CELLS = 256
@@ -123,6 +125,11 @@ def shell_band(table: np.ndarray) -> np.ndarray:
     L1, L2 = table[0, Col.LENGTH_MAX], table[1, Col.LENGTH_MAX]
     b1, b2 = table[0, Col.BEND_LIMIT] + BEND_SLACK, table[1, Col.BEND_LIMIT] + BEND_SLACK
     budget = BAND_RADIUS * (L1 + L2) / 3.0
+    # At most about BAND_SAMPLES samples (0.1 s): a coarser band (each term's budget larger)
+    # where the robot's proportions would ask for more (a short first segment, long bends).
+    mean_sin = 2.0 * (1.0 - math.cos(0.5 * b2)) / b2  # of β/2 over the second bend's range
+    count = (0.5 * b1 * (0.5 * L1 + L2)) * (0.5 * b2 * 0.5 * L2) * (0.5 * math.pi * L2 * mean_sin) / budget**3
+    budget *= max(1.0, count / BAND_SAMPLES) ** (1.0 / 3.0)
     n_a = int(math.ceil(0.5 * b1 * (0.5 * L1 + L2) / budget))
     n_b = int(math.ceil(0.5 * b2 * 0.5 * L2 / budget))
     h_a, h_b = 0.5 * b1 / n_a, 0.5 * b2 / n_b
@@ -174,6 +181,17 @@ def _in_base(base, v, point):
     return (dot((base[0, 0], base[1, 0], base[2, 0]), v), dot((base[0, 1], base[1, 1], base[2, 1]), v), dot((base[0, 2], base[1, 2], base[2, 2]), v))
 
 
+@leaf_kernel
+def _skew(base):
+    """‖RᵀR − I‖ (Frobenius) of the base frame's rotation: how far from orthonormal it is."""
+    total = 0.0
+    for i in range(3):
+        for j in range(3):
+            v = base[0, i] * base[0, j] + base[1, i] * base[1, j] + base[2, i] * base[2, j] - (1.0 if i == j else 0.0)
+            total += v * v
+    return math.sqrt(total)
+
+
 @kernel
 def shell_unreachable(pb):
     """Whether the target's direction provably cannot be met where its position is: no base
@@ -188,13 +206,17 @@ def shell_unreachable(pb):
         return False
     p = _in_base(pb.base, pb.tgt.p, True)
     d = _in_base(pb.base, pb.tgt.z, False)
+    d = mul(1.0 / norm(d), d)
     e1, e2 = across(d)
     L3 = pb.table[2, Col.LENGTH_MAX]
     b3 = pb.table[2, Col.BEND_LIMIT] + BEND_SLACK
     reach = pb.table[0, Col.LENGTH_MAX] + pb.table[1, Col.LENGTH_MAX] + L3
     # A configuration meeting the target within tol and DIRECTION_TOL has its last base
-    # within tol + DIRECTION_TOL·L₃ of one for the exact target; rounding, 1e-12 of the reach.
-    margin = pb.opts.tol + DIRECTION_TOL * L3 + 1e-12 * reach
+    # within tol + DIRECTION_TOL·L₃ of one for the exact target; its lengths may be 1e-9 off
+    # each (``check.verify``); a base rotation R that is orthonormal only to ‖RᵀR − I‖ = s
+    # (the robot accepts 1e-6) moves the target seen from the base by less than 4 s (reach +
+    # tol); rounding, 1e-12 of the reach.
+    margin = pb.opts.tol + DIRECTION_TOL * L3 + 3e-9 + 4.0 * _skew(pb.base) * (reach + pb.opts.tol) + 1e-12 * reach
     cells = np.empty((SHELL_CELLS, 4))
     n = 0
     nt, npl = SHELL_GRID
