@@ -165,7 +165,9 @@ def _unreachable(res: dict[str, Any]) -> list[str]:
     L = ["### Unreachable targets: a fast, honest \"no\"\n",
          "Per robot, targets beyond its reach (1.05–3 reaches from the base, random directions) and reachable positions with random "
          "directions that neither FABRIKc nor DLS reaches (kept from a larger random draw), one `fabrikc.solve` each (median of three "
-         "rounds per target). Goal: a mean of at most 100 µs per target over both halves.\n",
+         "rounds per target). Beyond reach is answered before the first iteration; an impossible direction at the first stall where "
+         "a proof applies (the wrist's, then for two continuum segments the pair's branch and bound, for three the shell's band), "
+         "else after the whole budget (\"not converged\"). Goal: a mean of at most 100 µs per target over both halves.\n",
          "| robot | half | targets | mean µs | median µs | p99 µs | reasons |", "|---|---|---|---|---|---|---|"]
     for key, e in res["unreachable"].items():
         for half in ("beyond_reach", "impossible_direction"):
