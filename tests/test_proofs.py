@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import cmath
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -80,19 +82,24 @@ def _limit_configurations(robot: Robot, rng: np.random.Generator, count: int) ->
     return cfgs
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(robot=pair_robots(), seed=st.integers(0, 2**32 - 1))
-def test_a_target_some_configuration_meets_is_never_refused(robot, seed):
+def check_never_refused(robot: Robot, seed: int, refused: Callable[[Robot, Any, Any], bool]) -> None:
+    """No target that a random or limit configuration meets, nor one just within the
+    tolerances of it (0.9 tol, 0.9e-6 rad: a solve may still converge there), is refused."""
     rng = np.random.default_rng(seed)
     tol = arrays_of(robot).default_tol
     for cfg in _limit_configurations(robot, rng, 25):
         tip = fabrikc.forward(robot, cfg).tip
         p, z = tip[:3, 3], tip[:3, 2]
-        assert not _refused(robot, p, z), cfg
-        # just within the tolerances of it (0.9 tol, 0.9e-6 rad): a solve may still converge there
+        assert not refused(robot, p, z), cfg
         step, axis = rng.normal(size=3), np.cross(z, rng.normal(size=3))
         turned = math.cos(0.9e-6) * z + math.sin(0.9e-6) * axis / np.linalg.norm(axis)
-        assert not _refused(robot, p + 0.9 * tol * step / np.linalg.norm(step), turned), cfg
+        assert not refused(robot, p + 0.9 * tol * step / np.linalg.norm(step), turned), cfg
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(robot=pair_robots(), seed=st.integers(0, 2**32 - 1))
+def test_a_target_some_configuration_meets_is_never_refused(robot, seed):
+    check_never_refused(robot, seed, _refused)
 
 
 # Pointing straight back (-z0) with both bends limited to 90°, the robot is bent 90° twice in

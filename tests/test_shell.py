@@ -16,7 +16,7 @@ from fabrikc import Robot, Segment
 from fabrikc._compiled import arrays_of
 from fabrikc._core import layout, shell
 from tests import kernels
-from tests.test_proofs import _limit_configurations, _rotation
+from tests.test_proofs import _limit_configurations, _rotation, check_never_refused
 
 
 def _pair(p, z) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -128,16 +128,7 @@ def test_the_band_applies_only_to_three_fixed_length_continuum_segments(case1, c
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(robot=shell_robots(), seed=st.integers(0, 2**32 - 1))
 def test_a_target_some_configuration_meets_is_never_refused(robot, seed):
-    rng = np.random.default_rng(seed)
-    tol = arrays_of(robot).default_tol
-    for cfg in _limit_configurations(robot, rng, 25):
-        tip = fabrikc.forward(robot, cfg).tip
-        p, z = tip[:3, 3], tip[:3, 2]
-        assert not _refused(robot, p, z), cfg
-        # just within the tolerances of it (0.9 tol, 0.9e-6 rad): a solve may still converge there
-        step, axis = rng.normal(size=3), np.cross(z, rng.normal(size=3))
-        turned = math.cos(0.9e-6) * z + math.sin(0.9e-6) * axis / np.linalg.norm(axis)
-        assert not _refused(robot, p + 0.9 * tol * step / np.linalg.norm(step), turned), cfg
+    check_never_refused(robot, seed, _refused)
 
 
 def test_directions_the_wrist_cannot_refuse_are_answered_at_the_first_stall(case1):

@@ -28,7 +28,7 @@ from .geometry import LINK_CAP, link_factor, link_slope, one_minus_cos_over, sin
 from .layout import DIRECTION_TOL, Col, Kind, Unreachable
 from .vec3 import across, add, angle, dot, mul, norm, scaled_norm, sub
 
-__all__ = ["unreachable", "wrist_unreachable", "pair_unreachable", "PAIR_EVALS"]
+__all__ = ["unreachable", "wrist_unreachable", "pair_unreachable", "PAIR_EVALS", "BEND_SLACK", "first_cells", "halve_cell"]
 
 #: The pair proof's bound on evaluated cells (its worst case, about 0.5 ms), its stack of
 #: cells, and its first grid (bends × planes).
@@ -206,12 +206,29 @@ def _pair_residual(g, th, ph):
 
 
 @leaf_kernel
-def _put_cell(cells, k, bend, plane):
-    """Cell k: θ₂ from bend[0] to bend[1], φ₂ from plane[0] to plane[1]."""
-    cells[k, 0] = bend[0]
-    cells[k, 1] = bend[1]
-    cells[k, 2] = plane[0]
-    cells[k, 3] = plane[1]
+def first_cells(cells, bend_max, grid):
+    """The first cells of a branch and bound over (bend ≤ bend_max) × (plane in [0, 2π]): a
+    grid of grid = (bends, planes) cells into ``cells`` (rows [bend lo, hi, plane lo, hi]);
+    returns their count."""
+    nt, npl = grid
+    n = 0
+    for i in range(nt):
+        for j in range(npl):
+            cells[n, 0], cells[n, 1] = bend_max * i / nt, bend_max * (i + 1) / nt
+            cells[n, 2], cells[n, 3] = 2.0 * math.pi * j / npl, 2.0 * math.pi * (j + 1) / npl
+            n += 1
+    return n
+
+
+@leaf_kernel
+def halve_cell(cells, n, along_bend):
+    """Cell n halved, along its bend or its plane, into cells n and n + 1."""
+    for c in range(4):
+        cells[n + 1, c] = cells[n, c]
+    k = 0 if along_bend else 2
+    mid = 0.5 * (cells[n, k] + cells[n, k + 1])
+    cells[n, k + 1] = mid
+    cells[n + 1, k] = mid
 
 
 @kernel
@@ -225,12 +242,7 @@ def pair_unreachable(table, topo, lim, base, tgt, tol):
         return False
     g = _pair_of(table, topo, lim, base, tgt, tol)
     cells = np.empty((PAIR_CELLS, 4))
-    n = 0
-    nt, npl = PAIR_GRID
-    for i in range(nt):
-        for j in range(npl):
-            _put_cell(cells, n, (g.b2 * i / nt, g.b2 * (i + 1) / nt), (2.0 * math.pi * j / npl, 2.0 * math.pi * (j + 1) / npl))
-            n += 1
+    n = first_cells(cells, g.b2, PAIR_GRID)
     for _ in range(PAIR_EVALS):
         if n == 0:
             return True
@@ -244,13 +256,6 @@ def pair_unreachable(table, topo, lim, base, tgt, tol):
             continue
         if r <= 10.0 * g.margin or n + 2 > PAIR_CELLS:
             return False  # a configuration (nearly) meets the target, or no room left
-        if wt >= wp:
-            mid = 0.5 * (lo + hi)
-            _put_cell(cells, n, (lo, mid), (a, b))
-            _put_cell(cells, n + 1, (mid, hi), (a, b))
-        else:
-            mid = 0.5 * (a + b)
-            _put_cell(cells, n, (lo, hi), (a, mid))
-            _put_cell(cells, n + 1, (lo, hi), (mid, b))
+        halve_cell(cells, n, wt >= wp)
         n += 2
     return False

@@ -32,7 +32,7 @@ import numpy as np
 from ._jit import entry_kernel, kernel, leaf_kernel
 from .geometry import sinc
 from .layout import DIRECTION_TOL, Col, Kind
-from .proofs import BEND_SLACK
+from .proofs import BEND_SLACK, first_cells, halve_cell
 from .vec3 import across, add, dot, mul, norm, sub
 
 __all__ = ["shell_band", "shell_unreachable", "shell_applies", "BAND_BINS", "SHELL_EVALS"]
@@ -218,13 +218,7 @@ def shell_unreachable(pb):
     # tol); rounding, 1e-12 of the reach.
     margin = pb.opts.tol + DIRECTION_TOL * L3 + 3e-9 + 4.0 * _skew(pb.base) * (reach + pb.opts.tol) + 1e-12 * reach
     cells = np.empty((SHELL_CELLS, 4))
-    n = 0
-    nt, npl = SHELL_GRID
-    for i in range(nt):
-        for j in range(npl):
-            cells[n, 0], cells[n, 1] = b3 * i / nt, b3 * (i + 1) / nt
-            cells[n, 2], cells[n, 3] = 2.0 * math.pi * j / npl, 2.0 * math.pi * (j + 1) / npl
-            n += 1
+    n = first_cells(cells, b3, SHELL_GRID)
     for _ in range(SHELL_EVALS):
         if n == 0:
             return True
@@ -238,13 +232,6 @@ def shell_unreachable(pb):
             continue
         if inside or n + 2 > SHELL_CELLS:
             return False
-        if wt >= wp:
-            mid = 0.5 * (lo + hi)
-            cells[n, 1] = mid
-            cells[n + 1, 0], cells[n + 1, 1], cells[n + 1, 2], cells[n + 1, 3] = mid, hi, a, b
-        else:
-            mid = 0.5 * (a + b)
-            cells[n, 3] = mid
-            cells[n + 1, 0], cells[n + 1, 1], cells[n + 1, 2], cells[n + 1, 3] = lo, hi, mid, b
+        halve_cell(cells, n, wt >= wp)
         n += 2
     return False
