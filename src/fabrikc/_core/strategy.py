@@ -58,8 +58,11 @@ WARM_MIN_BEND = 0.1
 PULL_RESTARTS = 4
 #: The least-squares escape's own iteration bound.
 ESCAPE_ITER = 100
-#: Reaching iterations towards a target that provably cannot be met (the closest shape).
+#: Reaching iterations towards a target that provably cannot be met (the closest shape): at
+#: most CLOSEST_ITER, fewer once two in a row gained less than CLOSEST_SETTLED of the reach
+#: each (the best kept is then within 1e-8 mm of the one after all 30 on case 1 and 2).
 CLOSEST_ITER = 30
+CLOSEST_SETTLED = 1e-10
 
 
 class Workspace(NamedTuple):
@@ -230,12 +233,15 @@ def _proved_unreachable(pb):
 @inlined_kernel
 def _closest(pb, ws, pr, err):
     """A target no configuration meets (provably, ``proofs.unreachable``): no finish, no
-    escape, no restart, only up to CLOSEST_ITER reaching iterations towards it, the best kept
-    (none for a target so far that the phases' arithmetic would overflow)."""
+    escape, no restart, only up to CLOSEST_ITER reaching iterations towards it until they
+    settle, the best kept (none for a target so far that the phases' arithmetic would overflow)."""
     reach = reach_of(pb.lim)
     pos = err  # the position error alone: the roll does not matter where the position cannot be met
-    while pr.it < min(CLOSEST_ITER, pb.opts.max_iter) and pos < 1e6 * max(reach, 1e-300):
+    settled = 0
+    while pr.it < min(CLOSEST_ITER, pb.opts.max_iter) and pos < 1e6 * max(reach, 1e-300) and settled < 2:
+        last = pos
         _err, pos, pr = _reach(pb, ws, pr)
+        settled = settled + 1 if last - pos <= CLOSEST_SETTLED * reach else 0
         if pos < pr.best_err:
             pr = _kept_best(ws, pr, pos)
     return pr
