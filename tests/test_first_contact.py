@@ -119,7 +119,8 @@ def test_standard_input_for_robot_configuration_and_targets(monkeypatch, capsys,
     monkeypatch.setattr(sys, "stdin", _stdin(text + "\n"))
     code, out, err = _run(capsys, ["solve", CASE1, "--targets", "-"])
     assert code == 0 and [json.loads(line)["row"] for line in out.splitlines()] == [1, 2, 3, 4]
-    assert err == "fabrikc: 4 rows, 4 converged\n"
+    # the summary, after a first compile's notice where this test is the first to solve a batch
+    assert [line for line in err.splitlines() if not line.startswith("fabrikc: compiling the ")] == ["fabrikc: 4 rows, 4 converged"]
 
 
 def test_only_one_file_from_standard_input(capsys):
