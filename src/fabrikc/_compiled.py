@@ -53,7 +53,7 @@ def _build(robot: Robot) -> RobotArrays:
     base = np.eye(4)
     base[:3, :3] = np.array(robot.base_rotation)
     base[:3, 3] = robot.base_position
-    blob = pack_blob(base, table, shell_band(table))  # the band: once, about 50 ms for case 1
+    blob = pack_blob(base, table, shell_band(table))  # the band: once, about 35 ms for case 1
     straight = robot.straight()._rows
     body = np.array([s.radius for s in robot.segments], dtype=float)
     for arr in (table, base, blob, body):

@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ._jit import entry_kernel, kernel, leaf_kernel
-from .geometry import sinc
+from .geometry import sinc, to_local
 from .layout import DIRECTION_TOL, Col, Kind
 from .proofs import BEND_SLACK, first_cells, halve_cell
 from .vec3 import across, add, dot, mul, norm, sub
@@ -70,16 +70,20 @@ def _half_width(r, e):
 
 
 @leaf_kernel
+def _bins(K, r, g, e):
+    """The first and last of K bins of polar angle over [0, π] that a ball of radius e about a
+    point at distance r and polar angle g touches (all of them where the ball holds the base)."""
+    if r <= e:
+        return 0, K - 1
+    w = _half_width(r, e)
+    return max(0, int((g - w) * K / math.pi)), min(K - 1, int((g + w) * K / math.pi))
+
+
+@leaf_kernel
 def _cover(band, r, z, e):
     """Widen the band by the ball of radius e about a point at distance r from the base and
     height z along its axis: every bin the ball's polar angles touch, by r ± e."""
-    K = band.shape[0]
-    if r > e:
-        g = math.acos(min(1.0, max(-1.0, z / r)))
-        w = _half_width(r, e)
-        k0, k1 = max(0, int((g - w) * K / math.pi)), min(K - 1, int((g + w) * K / math.pi))
-    else:
-        k0, k1 = 0, K - 1
+    k0, k1 = _bins(band.shape[0], r, math.acos(min(1.0, max(-1.0, z / r))) if r > 0.0 else 0.0, e)
     for k in range(k0, k1 + 1):
         band[k, 0] = min(band[k, 0], max(r - e, 0.0))
         band[k, 1] = max(band[k, 1], r + e)
@@ -151,11 +155,7 @@ def _outside(band, r, g, e):
     band; and whether the point itself lies inside its own bin's range (then no smaller
     ball misses it)."""
     K = band.shape[0]
-    if r > e:
-        w = _half_width(r, e)
-        k0, k1 = max(0, int((g - w) * K / math.pi)), min(K - 1, int((g + w) * K / math.pi))
-    else:
-        k0, k1 = 0, K - 1
+    k0, k1 = _bins(K, r, g, e)
     lo, hi = np.inf, -np.inf
     for k in range(k0, k1 + 1):
         lo, hi = min(lo, band[k, 0]), max(hi, band[k, 1])
@@ -171,14 +171,6 @@ def _wrist(p, d, e1, e2, L3, th, ph):
     b = sub(p, mul(L3 * sinc(0.5 * th), u))
     r = norm(b)
     return r, (math.acos(min(1.0, max(-1.0, b[2] / r))) if r > 0.0 else 0.0)
-
-
-@leaf_kernel
-def _in_base(base, v, point):
-    """A world vector in the base frame (a point less the base's origin first)."""
-    if point:
-        v = (v[0] - base[0, 3], v[1] - base[1, 3], v[2] - base[2, 3])
-    return (dot((base[0, 0], base[1, 0], base[2, 0]), v), dot((base[0, 1], base[1, 1], base[2, 1]), v), dot((base[0, 2], base[1, 2], base[2, 2]), v))
 
 
 @leaf_kernel
@@ -204,8 +196,9 @@ def shell_unreachable(pb):
     band = pb.band
     if band.shape[0] == 0 or not pb.tgt.has_dir:
         return False
-    p = _in_base(pb.base, pb.tgt.p, True)
-    d = _in_base(pb.base, pb.tgt.z, False)
+    base = pb.base
+    p = to_local(base, sub(pb.tgt.p, (base[0, 3], base[1, 3], base[2, 3])))  # in the base frame
+    d = to_local(base, pb.tgt.z)
     d = mul(1.0 / norm(d), d)
     e1, e2 = across(d)
     L3 = pb.table[2, Col.LENGTH_MAX]
