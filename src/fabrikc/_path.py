@@ -33,7 +33,8 @@ from ._scene import Obstacle, Scene, as_scene
 from ._avoid import DEFAULT_SEEDS
 from ._solver import initial_array, target_kind
 from ._steps import bend_coordinates, step_sizes
-from ._replan import Tracked, replan
+from ._branches import Tracked
+from ._replan import replan
 
 __all__ = ["bend_coordinates", "PathResult", "solve_path", "step_sizes", "DEFAULT_MAX_STEP"]
 
