@@ -60,6 +60,19 @@ def test_a_smooth_path_is_followed_without_jumps(case2):
     assert res.step[0] == pytest.approx(0.0, abs=1e-6)
 
 
+@pytest.mark.parametrize("seed", [13, 32, 107])
+def test_a_robot_without_self_motion_stays_on_the_paths_own_solutions(case2, seed):
+    """Case 2's solutions of a pose are isolated, and these paths pass near singular shapes
+    where two of them lie close: the tracker alone (no look-ahead) keeps to the nearest
+    solution, the path's own shape, where the whole solver's warm finish moved to the other
+    one (0.05 away, steps over 2x the path's own)."""
+    cfgs, P, Z = smooth_path(case2, 21, 100, np.random.default_rng(seed))
+    res = fabrikc.solve_path(case2, P, Z, initial=cfgs[0], lookahead=False)
+    assert res.converged.all() and not res.jump.any()
+    assert fabrikc.step_sizes(case2, cfgs, res.configurations).max() <= 0.01
+    assert res.step.max() <= 1.1 * fabrikc.step_sizes(case2, cfgs[:-1], cfgs[1:]).max()
+
+
 def test_each_waypoint_starts_from_the_previous_solution(case1):
     # with a baseline method every waypoint is one solve from the last solution
     _cfgs, P, Z = smooth_path(case1, 3, 40, np.random.default_rng(2))

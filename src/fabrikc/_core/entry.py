@@ -27,7 +27,7 @@ from .paper import paper_space, solve_paper
 from .problem import Outputs, Problem, Records, problem_of, view_of
 from .strategy import fabrikc_space, solve_fabrikc
 from .target import target_of
-from .tracking import TRACK_GUARD, TRACK_GUARD_FLOOR, track, track_space
+from .tracking import TRACK_GUARD, TRACK_GUARD_FLOOR, self_motion, track, track_space
 from .check import verify
 
 __all__ = ["SOLVE_PACKED", "solve_packed_fabrikc", "solve_packed_paper", "solve_packed_baseline", "trace_one", "solve_row", "snapshot_configurations", "forward_tips", "default_start", "verify", "checked_target", "path_space", "path_row", "info_converged", "step_size"]
@@ -253,41 +253,58 @@ def path_space(table):
 @kernel
 def path_row(robot, target, start, params, out, info, ts):
     """One waypoint of a path (``rows.solve_chain``) from ``start``, the last converged
-    solution: by the tracker (``tracking.track``; ts: :func:`path_space`) where the start is
-    a solution's and the method FABRIKc's, verified like any solve; by the whole solver from
-    the same start where the tracker does not meet the target (or the start is the default
-    one). An answer that moves more than TRACK_GUARD × the last waypoint's step is compared
-    with the nearest one damped least squares finds from the same start (:func:`_nearer`)."""
+    solution, where the start is a solution's and the method FABRIKc's: by the tracker
+    (``tracking.track``; ts: :func:`path_space`) where the robot has self-motion; else (its
+    solutions isolated) by damped least squares, which goes to the nearest solution, the
+    branch's continuation (the whole solver's warm Gauss–Newton finish can land on another
+    root where two lie close, near a singular shape). Verified like any solve; by the whole
+    solver from the same start where these do not meet the target (or the start is the
+    default one). A tracker's or the whole solver's answer that moves more than TRACK_GUARD ×
+    the last waypoint's step is compared with damped least squares' (:func:`_nearer`)."""
     pr = _prepare(robot, start, target, params, out, info)
     pb = pr.pb
     tracking = params[Param.DEFAULT_START] == 0.0 and pb.opts.method == MethodCode.FABRIKC.value and pb.topo.m > 0 and pb.unreachable == Unreachable.NO.value
+    free = self_motion(ts, pb.tgt)
+    nearest = tracking and not free and not pb.tgt.has_roll  # damped least squares does not meet the roll
     met = False
-    if tracking:
+    if tracking and free:
         met, n = track(pb, ts, pr.start)
         if met:
             _report(pr, KernelInfo(n, 0, n, 0, 0, Unreachable.NO.value))
+    elif nearest:
+        _nearest(pr)
+        met = True
     if not (met and info_converged(info, pb.opts.tol)):
+        nearest = False
         _solve_any(pr)
     if tracking and info_converged(info, pb.opts.tol):
         step = step_size(pb.table, pr.start, pb.out.cfg)
         last = ts.last[0]
-        if last >= 0.0 and step > TRACK_GUARD * max(last, TRACK_GUARD_FLOOR) and not pb.tgt.has_roll:
+        if not nearest and last >= 0.0 and step > TRACK_GUARD * max(last, TRACK_GUARD_FLOOR) and not pb.tgt.has_roll:
             step = _nearer(pr, step)
         ts.last[0] = step
 
 
 @kernel
-def _nearer(pr, step):
-    """The answer in pr.pb.out (its step ``step`` from pr.start) or damped least squares' from
-    pr.start (the baseline, its nearest solution, without the tracker's pull), whichever is
-    converged and nearer; returns the step of the one kept."""
+def _nearest(pr):
+    """Damped least squares (the baseline: the nearest solution) from pr.start into pr.pb.out
+    and pr.info."""
     pb = pr.pb
-    kept_cfg = pb.out.cfg.copy()
-    kept_info = pr.info.copy()
     opts = SolveOptions(pb.opts.tol, pb.opts.max_iter, MethodCode.DLS.value, pb.opts.switch)
     dls = Prepared(Problem(pb.table, pb.topo, pb.lim, pb.base, pb.band, pb.tgt, opts, pb.out, pb.unreachable), pr.start, pr.target, pr.info)
     kinfo, _rec = solve_baseline(dls.pb, baseline_space(pb.lim, pb.tgt.has_dir), pr.start, Records(0, 0))
     _report(dls, kinfo)
+
+
+@kernel
+def _nearer(pr, step):
+    """The answer in pr.pb.out (its step ``step`` from pr.start) or damped least squares' from
+    pr.start (:func:`_nearest`, without the tracker's pull), whichever is converged and
+    nearer; returns the step of the one kept."""
+    pb = pr.pb
+    kept_cfg = pb.out.cfg.copy()
+    kept_info = pr.info.copy()
+    _nearest(pr)
     if info_converged(pr.info, pb.opts.tol):
         near = step_size(pb.table, pr.start, pb.out.cfg)
         if near < step:

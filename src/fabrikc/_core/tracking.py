@@ -55,7 +55,7 @@ from .target import roll_error
 from .varmodel import FD_STEP, TipModel, Vars, pack_vars, tip_of, unpack_vars, variables
 from .vec3 import across, dot
 
-__all__ = ["TRACK_PULL", "TRACK_PULL_CAP", "TRACK_STEPS", "TRACK_REST", "TRACK_GUARD", "TRACK_GUARD_FLOOR", "TrackSpace", "track_space", "track"]
+__all__ = ["TRACK_PULL", "TRACK_PULL_CAP", "TRACK_STEPS", "TRACK_REST", "TRACK_GUARD", "TRACK_GUARD_FLOOR", "TrackSpace", "track_space", "track", "self_motion"]
 
 #: The pull of the bends towards straight per unit of the target's motion (its rows' norm
 #: over the reach): β = TRACK_PULL · |r(u₀)| / reach. The gain is the one that kept the step
@@ -123,6 +123,15 @@ def track_space(lim):
     rows = np.empty((2, 6))
     return TrackSpace(var, ch, np.empty((3, 3)), np.full(1, -1.0), vec[0], vec[1], vec[2], vec[3], vec[4], vec[5], vec[6], vec[7], rows[0], rows[1],
                       np.empty((6 + nx, nx)), np.empty(6 + nx), np.empty((6 + nx, 7 + nx)))
+
+
+@leaf_kernel
+def self_motion(ts, tgt):
+    """Whether the robot has more variables than the target has rows: a family of shapes that
+    meet it, for the tracker to choose along. Without one a waypoint's solutions are isolated,
+    and the branch a path is on goes on at the nearest (``entry.path_row``)."""
+    rows = 6 if tgt.has_roll else (5 if tgt.has_dir else 3)
+    return ts.var.nx > rows
 
 
 @leaf_kernel
@@ -266,15 +275,15 @@ def _goal(ts, merit):
 def track(pb, ts, start):
     """Solve pb's target from ``start`` (n, 3), the last waypoint's solution, by the tracker's
     steps into pb.out.cfg; returns (met, steps). pb.out.cfg is written only when met; not
-    met at once for a robot with no more variables than the target has rows.
+    met at once without self-motion (:func:`self_motion`).
 
     The Jacobian is measured at the first step and after a step that did not halve the
     rows' norm; Broyden's update refreshes it otherwise (``lsq.broyden_update``)."""
     var = ts.var
     nx = var.nx
     tt = _target_rows(pb.tgt)
-    if nx <= tt.rows:
-        return False, 0  # no self-motion to choose along: the whole solver's warm finish is the same answer, sooner
+    if not self_motion(ts, pb.tgt):
+        return False, 0
     _begin(pb, ts, start)
     model = TipModel(var, pb.base, (0.0, 0.0, 1.0), ts.ch.L, ts.ch.S, ts.R)
     _rows(model, tt, ts.x, ts.r)
