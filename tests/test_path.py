@@ -275,7 +275,7 @@ def _planned_and_alone(robot, seed):
     """Seed ``seed``'s path (2000 waypoints) by solve_path with and without the look-ahead:
     (the path's own largest step, the tracker alone's PathResult, the planned one's), the
     planned path checked: every waypoint converged and a solution (the reference kinematics),
-    within 90° bends, no jump, every step within 2x the path's own and as step_sizes gives it."""
+    within the bending limits, no jump, every step within 2x the path's own and as step_sizes gives it."""
     cfgs, P, Z = smooth_path(robot, 21, 100, np.random.default_rng(seed))
     own = fabrikc.step_sizes(robot, cfgs[:-1], cfgs[1:]).max()
     alone = fabrikc.solve_path(robot, P, Z, initial=cfgs[0], lookahead=False)
@@ -284,7 +284,8 @@ def _planned_and_alone(robot, seed):
     assert planned.converged.all() and not planned.jump.any() and planned.step.max() <= 2 * own
     p, z = tip_poses(robot, planned.configurations)
     assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
-    assert (planned.configurations[:, :, 0] <= np.radians(90.0) + 1e-9).all()
+    limits = np.radians([s.max_bend_deg if s.type is fabrikc.SegmentType.CONTINUUM else 180.0 for s in robot.segments])
+    assert (planned.configurations[:, :, 0] <= limits + 1e-9).all()
     assert np.allclose(planned.step[1:], fabrikc.step_sizes(robot, planned.configurations[:-1], planned.configurations[1:]))
     return own, alone, planned
 
@@ -311,11 +312,25 @@ def test_an_event_neither_tracked_branch_mends_is_planned_on_another_solution(ca
     the two keeps within 2x. Another solution of a waypoint before the event (solve_all's),
     tracked over it, is blended in instead: every step within 2x the path's own, every
     waypoint a solution (checked by the reference kinematics) within the limits, the path
-    away from the event the tracker's own."""
+    away from the event (beyond the branch's BACK waypoints) the tracker's own."""
     own, alone, planned = _planned_and_alone(case1, 26)
     assert alone.step.max() > 2.3 * own
     changed = _changed(alone, planned)
-    assert 0 < len(changed) <= 400 and changed.min() >= 900 and changed.max() < 1400
+    assert 0 < len(changed) <= 700 and changed.min() >= 550 and changed.max() < 1300  # the event at 1176; the branch joins up to 512 before
+
+
+def test_another_solution_is_looked_for_close_before_an_event_and_all_along_its_family():
+    """Seed 70's path on three 120° segments: the tracked solution slides along the last
+    segment's limit into the knot at waypoint 300, steps of 3x the path's own. solve_all's
+    solutions of a waypoint just before (8 before it) form one family from the tracked
+    solution to the path's own, 0.28 away; the nearest few, close to the limit, run into it
+    too. Those spread along the family, tracked over the event, are blended in: every step
+    within 2x the path's own, every waypoint a solution within the limits."""
+    robot = fabrikc.Robot(tuple(fabrikc.Segment.continuum(40.0, 120.0, fabrikc.Tendons.evenly(3, 3.0, offset_deg=40.0 * k)) for k in range(3)))
+    own, alone, planned = _planned_and_alone(robot, 70)
+    assert alone.step[250:350].max() > 2.5 * own
+    changed = _changed(alone, planned)
+    assert changed.size and changed.min() >= 100 and planned.step[250:350].max() <= 2 * own
 
 
 @settings(max_examples=50, deadline=None)

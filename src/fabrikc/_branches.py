@@ -30,9 +30,11 @@ BRANCH_FACTOR = 1.6
 #: How far past an event a branch is tracked, waypoints, at most.
 BACK = 512
 #: An event that no plan of the two tracked branches mends (both run into limits): the
-#: solutions of the waypoint RESAMPLE_BACK before it asked of ``solve_all``, and how many of
-#: those on other branches are tracked over the event (at most BACK waypoints past it).
-RESAMPLE_BACK = 32
+#: solutions of the waypoints RESAMPLE_BACK before it asked of ``solve_all`` (in turn: the
+#: further gives a blend more room, the nearer is past where the tracked solution left a
+#: family that goes on), and how many of those on other branches are tracked over the event
+#: (at most BACK waypoints past it).
+RESAMPLE_BACK = (32, 8)
 RESAMPLE_SOLUTIONS = 32
 RESAMPLE_TRIES = 8
 #: Waypoints a third branch is tracked forwards at a time, looking for where it meets the path.
@@ -137,8 +139,10 @@ def other_solutions(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], thr
                      counts: tuple[int, int]) -> list[tuple[np.ndarray, np.ndarray]]:
     """Solutions of waypoint k (``at``: k and the configuration they are ranked nearest to)
     that differ from the tracked one by more than the threshold: of ``solve_all``'s first
-    counts[0], up to counts[1], as (configuration (n, 3), info (N_INFO,)), each verified by a
-    solve from itself."""
+    counts[0], up to counts[1] spread evenly over their ranks (nearest first: on a continuous
+    family the nearest few are samples of one stretch of it, where the tracked solution
+    already is), as (configuration (n, 3), info (N_INFO,)), each verified by a solve from
+    itself."""
     from ._orientation import row_target
     from ._solve_all import solve_all
 
@@ -150,9 +154,10 @@ def other_solutions(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], thr
                           tol=float(path.params[Param.TOL])).configurations
     except InputError:  # a robot solve_all does not take (too many variables for its starts): no others
         return []
-    other = [c for c in found if step_sizes(robot, path.cfg[k], c) > threshold][: counts[1]]
+    other = [c for c in found if step_sizes(robot, path.cfg[k], c) > threshold]
     if not other:
         return []
+    other = [other[j] for j in np.unique(np.linspace(0.0, len(other) - 1, counts[1]).round().astype(int))]
     starts = np.ascontiguousarray(np.array(other))
     rows = np.ascontiguousarray(np.repeat(row[None], len(other), axis=0))
     cfg = np.empty(starts.shape)
@@ -164,15 +169,14 @@ def other_solutions(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], thr
 
 def resampled(robot: Robot, path: Tracked, event: tuple[int, int], threshold: float) -> Iterator[tuple[int, Branch]]:
     """Branches through the event (waypoints a..b) that the tracked path did not take: other
-    solutions of waypoint k = a - RESAMPLE_BACK (:func:`other_solutions`), each tracked
+    solutions of the waypoints k = a - RESAMPLE_BACK (:func:`other_solutions`), each tracked
     forwards until it meets the tracked path again after the event (within the threshold, at
     waypoint e), smooth all the way, and backwards from k as far as it stays smooth. Yields
     (e, the Branch of waypoints first..e-1) for each that meets it at most BACK waypoints past
     the event, before the path ends."""
     a, b = event
-    k = max(a - RESAMPLE_BACK, 1)
     limit = threshold * BRANCH_FACTOR
-    for start, start_info in other_solutions(robot, path, (k, path.cfg[k]), threshold, (RESAMPLE_SOLUTIONS, RESAMPLE_TRIES)):
+    for k, start, start_info in _other_starts(robot, path, a, threshold):
         ahead = tracked_ahead(robot, path, (k, start), (b, limit, threshold))
         if ahead is None:
             continue
@@ -181,6 +185,14 @@ def resampled(robot: Robot, path: Tracked, event: tuple[int, int], threshold: fl
         back = later_branch(robot, view, (max(k - BACK, 1), k), limit, None)
         first, before_cfg, before_info = (k, cfg[:0], info[:0]) if back is None else (back.first, back.cfg, back.info)
         yield e, Branch(first, np.concatenate([before_cfg, start[None], cfg]), np.concatenate([before_info, start_info[None], info]), True)
+
+
+def _other_starts(robot: Robot, path: Tracked, a: int, threshold: float) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+    """(k, configuration (n, 3), info (N_INFO,)) of :func:`other_solutions` of waypoint
+    k = a - RESAMPLE_BACK[0], then of a - RESAMPLE_BACK[1], ... (none before waypoint 1)."""
+    for k in dict.fromkeys(max(a - back, 1) for back in RESAMPLE_BACK):
+        for start, start_info in other_solutions(robot, path, (k, path.cfg[k]), threshold, (RESAMPLE_SOLUTIONS, RESAMPLE_TRIES)):
+            yield k, start, start_info
 
 
 def with_row(cfg: np.ndarray, k: int, row: np.ndarray) -> np.ndarray:

@@ -21,10 +21,11 @@ known, the change of branch can be spread over the waypoints before it:
    FIRST_WINDOW, twice that, ... waypoints are tried, up to as far back as the later branch
    goes; the first that keeps every step under the event threshold is kept, else the best;
 4. where the later branch too runs into a limit before the window it needs (no plan of the
-   two keeps under the threshold), the path may follow a third branch: other solutions of a
-   waypoint shortly before the event (``solve_all``'s) are tracked forwards over the event
-   until they meet the tracked path again, and backwards as far as they stay smooth; each
-   that is smooth all the way is a later branch for step 2.
+   two keeps under the threshold), the path may follow a third branch: other solutions of
+   waypoints shortly before the event (``solve_all``'s, spread along their family) are
+   tracked forwards over the event until they meet the tracked path again, and backwards as
+   far as they stay smooth; each that is smooth all the way is a later branch for step 2
+   (``_branches``).
 
 Every waypoint of a plan is a solution the kernels verified (forward kinematics and limits);
 the path's steps and jumps are measured afterwards on what is returned. The bench's smooth
@@ -100,8 +101,8 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
     """The best plan around the event (waypoints a..b) written into the path if it lowers the
     largest step there; returns the waypoints replaced. An event that runs to the path's end
     has no solution after it: the later branch is tracked back from other solutions of the
-    last waypoint (:func:`other_solutions`: up to END_TRIES, nearest first to the solution
-    before the event)."""
+    last waypoint (:func:`other_solutions`: up to END_TRIES, spread over their ranks nearest
+    first to the solution before the event)."""
     a, b = event
     n = path.cfg.shape[0]
     ok = converged(path)
