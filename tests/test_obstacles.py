@@ -472,3 +472,18 @@ def test_seeds_come_nearest_the_target_first(spheres_only, kind):
     assert np.all(np.diff(score) >= -1e-12)
     for cfg in seeds[::8]:
         assert fabrikc.clearance(robot, fabrikc.Configuration(robot, *cfg.T), scene).distance >= 0.0
+
+
+def test_read_only_configurations_do_not_compile_the_clearance_kernels_again(case1):
+    """The compiled clearance is given a read-only view of the configurations (``kernel_input``):
+    a result's read-only array and a caller's writable one use one specialization each kernel."""
+    from fabrikc._clearance import clearance_rows, spheres_clearance
+    from fabrikc._core.clearance import many_clearances, sphere_clearance
+
+    scene = Scene((Sphere((20.0, 0.0, 60.0), 5.0), Sphere((-15.0, 10.0, 40.0), 4.0)))
+    cfgs = fabrikc.random_configurations(case1, 8, np.random.default_rng(5))
+    frozen = cfgs.copy()
+    frozen.setflags(write=False)
+    assert np.array_equal(clearance_rows(case1, cfgs, scene), clearance_rows(case1, frozen, scene))
+    assert spheres_clearance(case1, cfgs[0], scene) == spheres_clearance(case1, frozen[0], scene)
+    assert len(many_clearances.signatures) == 1 and len(sphere_clearance.signatures) == 1

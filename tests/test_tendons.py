@@ -264,3 +264,18 @@ def test_json_answers_carry_the_actuation_and_fk_reads_it(tdcr, tmp_path, capsys
 def _write(path, data):
     path.write_text(json.dumps(data))
     return path
+
+
+def test_a_read_only_batch_does_not_compile_the_tendon_kernel_again():
+    """A result's configurations are read-only and a caller's own are not; numba compiles one
+    specialization per writability, so the kernel is always given a read-only view: one
+    specialization for both, and the same lengths."""
+    from fabrikc._core.tendons import tendon_batch
+
+    robot = Robot(tuple(Segment.continuum(40.0, 120.0, Tendons.evenly(3, 3.0)) for _ in range(2)))
+    cfgs = fabrikc.random_configurations(robot, 16, np.random.default_rng(3))
+    frozen = cfgs.copy()
+    frozen.setflags(write=False)
+    a, b = fabrikc.actuation(robot, cfgs).tendons, fabrikc.actuation(robot, frozen).tendons
+    assert np.array_equal(a, b) and cfgs.flags.writeable
+    assert len(tendon_batch.signatures) == 1

@@ -142,10 +142,11 @@ def actuation(robot: Robot, configuration: Configuration | npt.ArrayLike) -> Act
         for j in range(robot.n_segments):
             tendons = tendons + (u[..., j, None] * maps.cos_map[j] + v[..., j, None] * maps.sin_map[j] + e[..., j, None] * maps.route[j])
     else:  # a batch: the compiled kernel on all cores (about 10x numpy's three array passes)
+        from ._compiled import kernel_input
         from ._core._jit import compile_notice
         from ._core.tendons import tendon_batch
 
-        flat = np.ascontiguousarray(rows.reshape(-1, robot.n_segments, 3))
+        flat = kernel_input(rows.reshape(-1, robot.n_segments, 3))
         out = np.empty((flat.shape[0], maps.route.shape[1]))
         with compile_notice("tendon kernel"):
             tendon_batch(maps.cos_map, maps.sin_map, maps.route, maps.rest_length, flat, out)

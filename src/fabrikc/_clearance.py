@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ._compiled import arrays_of
+from ._compiled import arrays_of, kernel_input
 from ._core.clearance import many_clearances, sphere_clearance
 from ._model import Configuration, Robot, SegmentType
 from ._scene import Obstacle, Scene, Sphere, as_scene
@@ -179,7 +179,7 @@ def spheres_clearance(robot: Robot, rows: np.ndarray, scene: Scene) -> Clearance
     spheres, packed = scene.spheres()
     arrays = arrays_of(robot)
     out = np.empty(4)
-    sphere_clearance(arrays.table, arrays.base, rows, arrays.body, packed, out)
+    sphere_clearance(arrays.table, arrays.base, kernel_input(rows), arrays.body, packed, out)
     distance, segment, s, j = out.tolist()
     return Clearance(distance, int(segment), s, int(spheres[int(j)]))
 
@@ -191,7 +191,7 @@ def clearance_rows(robot: Robot, cfgs: np.ndarray, scene: Scene) -> np.ndarray:
     spheres, packed = scene.spheres()
     if scene.only_spheres() and len(spheres):
         arrays = arrays_of(robot)
-        many_clearances(arrays.table, arrays.base, np.ascontiguousarray(cfgs), arrays.body, packed, out)
+        many_clearances(arrays.table, arrays.base, kernel_input(cfgs), arrays.body, packed, out)
         out[:, 3] = spheres[out[:, 3].astype(np.int64)]
         return out
     for k in range(cfgs.shape[0]):

@@ -17,10 +17,19 @@ from ._core.shell import shell_band
 from ._model import Robot, SegmentType
 from ._options import default_tol
 
-__all__ = ["RobotArrays", "arrays_of", "KIND_OF"]
+__all__ = ["RobotArrays", "arrays_of", "KIND_OF", "kernel_input"]
 
 #: The robot table's kind code of each segment type.
 KIND_OF = {SegmentType.CONTINUUM: Kind.CONTINUUM, SegmentType.RIGID: Kind.RIGID, SegmentType.PRISMATIC: Kind.PRISMATIC}
+
+
+def kernel_input(a: np.ndarray) -> np.ndarray:
+    """A C-contiguous read-only view of ``a`` (a copy only where it is not contiguous) for a
+    kernel that only reads it. numba compiles one specialization per writability, so a
+    caller's writable array and a result's read-only one would compile the kernel twice."""
+    view = np.ascontiguousarray(a).view()
+    view.setflags(write=False)
+    return view
 
 
 class RobotArrays(NamedTuple):
