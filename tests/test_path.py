@@ -319,6 +319,17 @@ def test_an_event_neither_tracked_branch_mends_is_planned_on_another_solution(ca
     assert 0 < len(changed) <= 700 and changed.min() >= 550 and changed.max() < 1300  # the event at 1176; the branch joins up to 512 before
 
 
+def test_a_pull_far_along_the_self_motion_is_not_taken_in_one_step():
+    """Seed 21's path on the five-segment arm starts strongly bent, its direction turning
+    fast: the pulled optimum lies about 3x the path's step along the self-motion from each
+    waypoint's solution, and the nearest solution (damped least squares') is kept instead. The
+    tracker alone never takes the pull in one step: every step within 2x the path's own
+    (2.1x at waypoint 17 with the guard at 3x the last step)."""
+    robot = fabrikc.Robot(tuple(fabrikc.Segment.continuum(L, 90.0) for L in (60.0, 50.0, 40.0, 30.0, 20.0)))
+    own, alone, planned = _planned_and_alone(robot, 21)
+    assert alone.converged.all() and alone.step.max() <= 2 * own
+
+
 def test_another_solution_is_looked_for_close_before_an_event_and_all_along_its_family():
     """Seed 70's path on three 120° segments: the tracked solution slides along the last
     segment's limit into the knot at waypoint 300, steps of 3x the path's own. solve_all's

@@ -33,9 +33,10 @@ a row added for every limit the step would cross (a bend's radial component held
 disc, a length on its bound). The waypoint is met when the rows are within half the
 tolerances and the step has come to rest; otherwise (a singular shape, a limit too many,
 TRACK_STEPS spent) the caller solves it from u₀ with the whole solver. Holding a limit leaves
-one dimension less of self-motion, and the solution on the limit may lie far along it: an
-answer that moves more than TRACK_GUARD × the last waypoint's step is compared with damped
-least squares' from u₀, the nearer kept (``entry.path_row``).
+one dimension less of self-motion, and the solution on the limit may lie far along it (as
+may the pulled optimum from a strongly bent start): an answer that moves more than
+TRACK_GUARD × the last waypoint's step is compared with damped least squares' from u₀, the
+nearer kept (``entry.path_row``).
 """
 
 from __future__ import annotations
@@ -71,8 +72,12 @@ TRACK_REST = 1e-3
 #: A path's waypoint that moves more than TRACK_GUARD × the last waypoint's step (or than
 #: TRACK_GUARD_FLOOR, the larger) is compared with damped least squares' nearest answer:
 #: where the tracker holds a limit its self-motion is one dimension less, and the solution
-#: it lands on can lie far along it.
-TRACK_GUARD = 3.0
+#: it lands on can lie far along it; and where the pulled optimum lies far along the
+#: self-motion (a strongly bent start, a direction that turns fast), the nearer answer is
+#: kept waypoint after waypoint. At 2× the pulled answer is taken only within twice the last
+#: step; with a looser guard the steps creep up until it passes as one step of over twice
+#: the path's own largest.
+TRACK_GUARD = 2.0
 TRACK_GUARD_FLOOR = 1e-3
 #: λ relative to the trace of A Aᵀ: a regularization, not a damping.
 _LAMBDA = 1e-12
