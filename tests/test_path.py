@@ -377,6 +377,24 @@ def test_a_slide_that_runs_to_the_paths_end_is_joined_to_another_solution_of_its
     assert fabrikc.step_sizes(case1, alone.configurations[-1], planned.configurations[-1]) > 10 * own
 
 
+def test_a_slide_along_a_limit_on_to_the_paths_end_is_joined_to_the_branch_tracked_back_from_it(case1):
+    """A path ten times finer (seed 4) whose tracked solution reaches the first segment's limit
+    near waypoint 1700 and slides along it to the end, 2.4-2.6x its own largest step: the
+    solutions just after the event lie on the limit too, but the branch tracked back from the
+    last waypoint's solution leaves it, and is blended in before the event. Every step within
+    2x the path's own, every waypoint a solution, the last waypoint's the tracker's own."""
+    cfgs, P, Z = smooth_path(case1, 3, 1000, np.random.default_rng(4))
+    own = fabrikc.step_sizes(case1, cfgs[:-1], cfgs[1:]).max()
+    alone = fabrikc.solve_path(case1, P, Z, initial=cfgs[0], lookahead=False)
+    planned = fabrikc.solve_path(case1, P, Z, initial=cfgs[0])
+    assert alone.step[1700:].max() > 2.3 * own and (alone.configurations[1750:, 0, 0] >= np.pi / 2 - 1e-9).all()
+    assert planned.converged.all() and not planned.jump.any() and planned.step.max() <= 2 * own
+    p, z = tip_poses(case1, planned.configurations)
+    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
+    assert np.array_equal(planned.configurations[-1], alone.configurations[-1])
+    assert _changed(alone, planned).min() >= 1000
+
+
 def test_a_full_pose_path_is_planned_again_too():
     """Full-pose waypoints on the five-segment arm (seed 3): the tracker alone steps over 3x
     the path's own largest step; with the look-ahead (its blends solved by FABRIKc, the roll

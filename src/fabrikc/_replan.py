@@ -11,7 +11,8 @@ known, the change of branch can be spread over the waypoints before it:
    it (``rows.solve_chain`` on them in reverse order): the branch the robot is on after the
    event, as far back as it goes smoothly (an event that runs to the path's end has no
    solution after it: the branch is tracked back from other solutions of the last waypoint,
-   ``solve_all``'s);
+   ``solve_all``'s; where the slide along a limit runs on to the path's end, first from the
+   last waypoint's own solution, which the tracked-back branch leaves the limit from);
 2. over a window before the event, each waypoint is solved from a blend of the two branches'
    solutions (bend-vector coordinates, ``_steps``; the weight of the later branch rising
    smoothly from 0 to 1) by damped least squares, which goes to a solution near the blend
@@ -38,7 +39,7 @@ import numpy as np
 
 from ._branches import BACK, BRANCH_FACTOR, Branch, Tracked, converged, later_branch, nearest_params, other_solutions, path_steps, resampled, with_row
 from ._compiled import arrays_of
-from ._core.layout import N_INFO
+from ._core.layout import N_INFO, Col, Kind
 from ._core.rows import solve_chain, solve_rows
 from ._model import Robot
 from ._solver import initial_array
@@ -63,6 +64,9 @@ MAX_EVENTS = 32
 #: how many of those on another branch are tracked back from.
 END_SOLUTIONS = 8
 END_TRIES = 3
+#: A variable within this fraction of its range (a bend of its limit) holds the limit: the
+#: tracker meets a limit it holds to first order and then projects onto it.
+HELD = 1e-6
 
 
 def replan(robot: Robot, path: Tracked) -> int:
@@ -102,11 +106,15 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
     largest step there; returns the waypoints replaced. An event that runs to the path's end
     has no solution after it: the later branch is tracked back from other solutions of the
     last waypoint (:func:`other_solutions`: up to END_TRIES, spread over their ranks nearest
-    first to the solution before the event)."""
+    first to the solution before the event). An event whose slide along a limit runs on to
+    the path's end (:func:`_slides_to_end`) is first joined to the branch tracked back from
+    the last waypoint's solution: the solutions just after the event lie on the limit still."""
     a, b = event
     n = path.cfg.shape[0]
     ok = converged(path)
     ends: list[tuple[int, tuple[np.ndarray, np.ndarray] | None]] = [(b + later, None) for later in LATER if b + later < n and ok[b + later]]
+    if b + 1 < n and ok[n - 1] and _slides_to_end(robot, path, b):
+        ends.insert(0, (n - 1, None))
     if b + 1 >= n:
         ends = [(n - 1, end) for end in other_solutions(robot, path, (n - 1, path.cfg[a - 1]), threshold, (END_SOLUTIONS, END_TRIES))]
     best = None
@@ -133,6 +141,18 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
     path.cfg[w0:e] = cfg
     path.info[w0:e] = info
     return e - w0
+
+
+def _slides_to_end(robot: Robot, path: Tracked, b: int) -> bool:
+    """Whether one variable holds its limit at every waypoint after b to the path's end: a
+    bend on the bend limit the solver works with, or a length on a bound."""
+    table = arrays_of(robot).table
+    cfg = path.cfg[b + 1 :]
+    span = table[:, Col.LENGTH_MAX] - table[:, Col.LENGTH_MIN]
+    bend = (table[:, Col.KIND] == Kind.CONTINUUM.value) & (cfg[..., 0] >= table[:, Col.BEND_WORK] * (1.0 - HELD))
+    low, high = cfg[..., 2] <= table[:, Col.LENGTH_MIN] + HELD * span, cfg[..., 2] >= table[:, Col.LENGTH_MAX] - HELD * span
+    held = bend | ((span > 0.0) & (low | high))
+    return bool(held.shape[0]) and bool(held.all(axis=0).any())
 
 
 def _plan_from(robot: Robot, path: Tracked, span: tuple[int, int], threshold: float) -> tuple[float, int, np.ndarray, np.ndarray] | None:
