@@ -244,9 +244,11 @@ def _path_spread(res: dict[str, Any]) -> list[str]:
          f"{36 + first.get('held_out', 0)}; the constants were chosen on seeds 1–36); then {first.get('fresh', 0)} paths of seeds "
          f"85–{84 + first.get('fresh', 0)}, first solved after the look-ahead's third branches (`fabrikc._replan`, step 4) were "
          "designed on failures among seeds 1–84; then paths ten times finer (0.1 % of the "
-         "ranges apart, as a 1 kHz loop sees a slow motion, seeds 1–4, 2000 waypoints each).\n",
-         "| robot | paths within 2× | tracker alone | paths with a jump | tracker alone | success | ratios (sorted) | held out: within 2× | tracker alone | with a jump | tracker alone | success | fresh: within 2× | with a jump | success | finer: within 2× | finer: ratios |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "ranges apart, as a 1 kHz loop sees a slow motion, seeds 1–4, 2000 waypoints each; and "
+         f"{first.get('slow_held_out', 0)} more of seeds 5–{4 + first.get('slow_held_out', 0)}, first solved after the look-ahead was last "
+         "changed).\n",
+         "| robot | paths within 2× | tracker alone | paths with a jump | tracker alone | success | ratios (sorted) | held out: within 2× | tracker alone | with a jump | tracker alone | success | fresh: within 2× | with a jump | success | finer: within 2× | finer: ratios | finer, held out: within 2× |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for key, e in rows.items():
         ratios = ", ".join(f"{r:.2f}" for r in sorted(e["ratios"]))
         slow = e.get("slow_ratios")  # results from before the finer paths were measured have none
@@ -259,8 +261,9 @@ def _path_spread(res: dict[str, Any]) -> list[str]:
             held, alone = "– | – | – | – | –", ("–", "–")
         fresh = (f"{e['fresh_within_goal']} of {e['fresh']} | {e['fresh_with_jumps']} | {e['fresh_success']:.4f}" if "fresh" in e
                  else "– | – | –")
+        slow_held = f"{e['slow_held_out_within_goal']} of {e['slow_held_out']}" if "slow_held_out" in e else "–"
         L.append(f"| {key} | {e['within_goal']} of {e['paths']} | {alone[0]} | {e['with_jumps']} | {alone[1]} | {e['success']:.4f} | {ratios} | "
-                 f"{held} | {fresh} | {finer[0]} | {finer[1]} |")
+                 f"{held} | {fresh} | {finer[0]} | {finer[1]} | {slow_held} |")
     return L + [""]
 
 

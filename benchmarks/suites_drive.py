@@ -193,6 +193,8 @@ class PathSpread:
     fresh_within_goal: int
     fresh_with_jumps: int
     fresh_success: float
+    slow_held_out: int  # paths ten times finer of seeds SLOW_HELD_OUT, first solved after the look-ahead was last changed
+    slow_held_out_within_goal: int
 
 
 @dataclass(frozen=True)
@@ -233,21 +235,26 @@ def bench_path_spread(n_waypoints, seeds, report) -> dict[str, PathSpread]:
         held = _spread(robot, HELD_OUT if seeds >= 12 else HELD_OUT[:4], n_waypoints)
         fresh = _spread(robot, FRESH if seeds >= 12 else FRESH[:4], n_waypoints)
         slow = [_followed(robot, smooth_path(robot, 3, 1000, np.random.default_rng(seed)))[3] for seed in range(1, SLOW_PATHS + 1)]
+        slow_held = [_followed(robot, smooth_path(robot, 3, 1000, np.random.default_rng(seed)))[3]
+                     for seed in (SLOW_HELD_OUT if seeds >= 12 else SLOW_HELD_OUT[:2])]
         row = PathSpread(seeds, n_waypoints * 100 - 100, bench.success, bench.within_goal, bench.with_jumps, bench.ratios, slow,
                          sum(r <= 2.0 for r in slow), bench.tracker_within_goal, bench.tracker_with_jumps,
                          len(held.ratios), held.within_goal, held.with_jumps, held.success, held.tracker_within_goal, held.tracker_with_jumps,
-                         len(fresh.ratios), fresh.within_goal, fresh.with_jumps, fresh.success)
+                         len(fresh.ratios), fresh.within_goal, fresh.with_jumps, fresh.success, len(slow_held), sum(r <= 2.0 for r in slow_held))
         out[name] = row
         report(f"path spread {name}: {row.within_goal}/{seeds} paths within 2x (tracker alone {row.tracker_within_goal}), "
                f"{row.with_jumps} with a jump, success {row.success:.4f}; held out: {row.held_out_within_goal}/{row.held_out} "
                f"(tracker alone {row.tracker_held_out_within_goal}), {row.held_out_with_jumps} with a jump; fresh: "
                f"{row.fresh_within_goal}/{row.fresh} ({row.fresh_with_jumps} with a jump); "
-               f"ten times finer: {row.slow_within_goal}/{SLOW_PATHS} within 2x")
+               f"ten times finer: {row.slow_within_goal}/{SLOW_PATHS} within 2x, held out {row.slow_held_out_within_goal}/{row.slow_held_out}")
     return out
 
 
 #: Paths ten times finer per robot in ``bench_path_spread`` (2000 waypoints each).
 SLOW_PATHS = 4
+#: Seeds of paths ten times finer first solved after the look-ahead was last changed (its
+#: slides to the path's end were designed on finer seed 4).
+SLOW_HELD_OUT = range(5, 25)
 #: Seeds of paths held out from the choice of the look-ahead's constants (``fabrikc._replan``:
 #: chosen on seeds 1-36).
 HELD_OUT = range(37, 85)
