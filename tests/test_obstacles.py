@@ -484,6 +484,6 @@ def test_read_only_configurations_do_not_compile_the_clearance_kernels_again(cas
     cfgs = fabrikc.random_configurations(case1, 8, np.random.default_rng(5))
     frozen = cfgs.copy()
     frozen.setflags(write=False)
-    assert np.array_equal(clearance_rows(case1, cfgs, scene), clearance_rows(case1, frozen, scene))
+    assert cfgs.flags.writeable and np.array_equal(clearance_rows(case1, cfgs, scene), clearance_rows(case1, frozen, scene))
     assert spheres_clearance(case1, cfgs[0], scene) == spheres_clearance(case1, frozen[0], scene)
     assert len(many_clearances.signatures) == 1 and len(sphere_clearance.signatures) == 1

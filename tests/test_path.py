@@ -323,8 +323,8 @@ def test_a_pull_far_along_the_self_motion_is_not_taken_in_one_step():
     """Seed 21's path on the five-segment arm starts strongly bent, its direction turning
     fast: the pulled optimum lies about 3x the path's step along the self-motion from each
     waypoint's solution, and the nearest solution (damped least squares') is kept instead. The
-    tracker alone never takes the pull in one step: every step within 2x the path's own
-    (2.1x at waypoint 17 with the guard at 3x the last step)."""
+    tracker alone never takes the pull in one step: every step within 2x the path's own (a
+    guard at 3x the last step let it pass at waypoint 17, 2.1x)."""
     robot = fabrikc.Robot(tuple(fabrikc.Segment.continuum(L, 90.0) for L in (60.0, 50.0, 40.0, 30.0, 20.0)))
     own, alone, planned = _planned_and_alone(robot, 21)
     assert alone.converged.all() and alone.step.max() <= 2 * own
@@ -392,7 +392,8 @@ def test_a_slide_along_a_limit_on_to_the_paths_end_is_joined_to_the_branch_track
     p, z = tip_poses(case1, planned.configurations)
     assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
     assert np.array_equal(planned.configurations[-1], alone.configurations[-1])
-    assert _changed(alone, planned).min() >= 1000
+    changed = _changed(alone, planned)
+    assert changed.size and changed.min() >= 1000
 
 
 def test_a_full_pose_path_is_planned_again_too():

@@ -43,7 +43,7 @@ AHEAD = 64
 
 class Tracked(NamedTuple):
     """A path as tracked: its checked target rows (N, TARGET_WIDTH), configurations (N, n, 3)
-    and infos (N, N_INFO), written in place by :func:`replan`; the start before its first
+    and infos (N, N_INFO), written in place by ``_replan.replan``; the start before its first
     waypoint (n, 3); the tracker's params (N_PARAMS,), its start a solution's."""
 
     targets: np.ndarray
@@ -155,7 +155,7 @@ def other_solutions(robot: Robot, path: Tracked, at: tuple[int, np.ndarray], thr
     except InputError:  # a robot solve_all does not take (too many variables for its starts): no others
         return []
     other = [c for c in found if step_sizes(robot, path.cfg[k], c) > threshold]
-    if not other:
+    if not other or counts[1] < 1:
         return []
     other = [other[j] for j in np.unique(np.linspace(0.0, len(other) - 1, counts[1]).round().astype(int))]
     starts = np.ascontiguousarray(np.array(other))

@@ -83,8 +83,10 @@ def solve_path(
     With method ``"fabrikc"`` a waypoint goes to the nearest solution, its bends pulled
     towards straight in proportion to the target's motion so that they keep away from their
     limits (``_core.tracking``: a few Gauss–Newton steps that keep to the target; a waypoint
-    that repeats the last leaves the robot as it is), and to the whole solver from the same
-    start where that does not meet it; the other methods solve every waypoint by themselves.
+    that repeats the last leaves the robot as it is); a robot without self-motion (no more
+    variables than the waypoint fixes, as case 2 with a direction) goes to damped least
+    squares' nearest solution instead; and to the whole solver from the same start where
+    these do not meet it. The other methods solve every waypoint by themselves.
     With ``lookahead`` (method ``"fabrikc"``, no obstacles), where the tracked solution moved
     many times more than the target (its branch ran into a limit), the path is planned again
     there: the change of branch is spread over the waypoints before it (``_replan``).

@@ -107,14 +107,15 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
     has no solution after it: the later branch is tracked back from other solutions of the
     last waypoint (:func:`other_solutions`: up to END_TRIES, spread over their ranks nearest
     first to the solution before the event). An event whose slide along a limit runs on to
-    the path's end (:func:`_slides_to_end`) is first joined to the branch tracked back from
-    the last waypoint's solution: the solutions just after the event lie on the limit still."""
+    the path's end (:func:`_slides_to_end`, at most BACK waypoints after it) is first joined
+    to the branch tracked back from the last waypoint's solution: the solutions just after
+    the event lie on the limit still."""
     a, b = event
     n = path.cfg.shape[0]
     ok = converged(path)
     ends: list[tuple[int, tuple[np.ndarray, np.ndarray] | None]] = [(b + later, None) for later in LATER if b + later < n and ok[b + later]]
-    if b + 1 < n and ok[n - 1] and _slides_to_end(robot, path, b):
-        ends.insert(0, (n - 1, None))
+    if b + 1 < n and n - 1 - b <= BACK and ok[b + 1 :].all() and _slides_to_end(robot, path, event):
+        ends = [(n - 1, None)] + [end for end in ends if end[0] != n - 1]
     if b + 1 >= n:
         ends = [(n - 1, end) for end in other_solutions(robot, path, (n - 1, path.cfg[a - 1]), threshold, (END_SOLUTIONS, END_TRIES))]
     best = None
@@ -143,16 +144,26 @@ def _plan_event(robot: Robot, path: Tracked, event: tuple[int, int], threshold: 
     return e - w0
 
 
-def _slides_to_end(robot: Robot, path: Tracked, b: int) -> bool:
-    """Whether one variable holds its limit at every waypoint after b to the path's end: a
-    bend on the bend limit the solver works with, or a length on a bound."""
+def _slides_to_end(robot: Robot, path: Tracked, event: tuple[int, int]) -> bool:
+    """Whether one variable holds its limit at every waypoint after the event (waypoints
+    a..b) to the path's end, having reached it within the BACK waypoints before a (not one
+    that holds it all along): a bend on the bend limit the solver works with, or a length on
+    one of its bounds."""
+    a, b = event
     table = arrays_of(robot).table
-    cfg = path.cfg[b + 1 :]
     span = table[:, Col.LENGTH_MAX] - table[:, Col.LENGTH_MIN]
-    bend = (table[:, Col.KIND] == Kind.CONTINUUM.value) & (cfg[..., 0] >= table[:, Col.BEND_WORK] * (1.0 - HELD))
-    low, high = cfg[..., 2] <= table[:, Col.LENGTH_MIN] + HELD * span, cfg[..., 2] >= table[:, Col.LENGTH_MAX] - HELD * span
-    held = bend | ((span > 0.0) & (low | high))
-    return bool(held.shape[0]) and bool(held.all(axis=0).any())
+    cont = table[:, Col.KIND] == Kind.CONTINUUM.value
+
+    def held(cfg: np.ndarray) -> np.ndarray:
+        """(k, n, 3) whether each segment's bend, lower and upper bound hold, at each waypoint."""
+        bend = cont & (cfg[..., 0] >= table[:, Col.BEND_WORK] * (1.0 - HELD))
+        low = (span > 0.0) & (cfg[..., 2] <= table[:, Col.LENGTH_MIN] + HELD * span)
+        high = (span > 0.0) & (cfg[..., 2] >= table[:, Col.LENGTH_MAX] - HELD * span)
+        return np.stack([bend, low, high], axis=-1)
+
+    tail = held(path.cfg[b + 1 :])
+    before = held(path.cfg[max(a - BACK, 1) : a]).all(axis=0)
+    return bool(tail.shape[0]) and bool((tail.all(axis=0) & ~before).any())
 
 
 def _plan_from(robot: Robot, path: Tracked, span: tuple[int, int], threshold: float) -> tuple[float, int, np.ndarray, np.ndarray] | None:

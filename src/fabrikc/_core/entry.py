@@ -257,15 +257,16 @@ def path_row(robot, target, start, params, out, info, ts):
     (``tracking.track``; ts: :func:`path_space`) where the robot has self-motion; else (its
     solutions isolated) by damped least squares, which goes to the nearest solution, the
     branch's continuation (the whole solver's warm Gauss–Newton finish can land on another
-    root where two lie close, near a singular shape). Verified like any solve; by the whole
-    solver from the same start where these do not meet the target (or the start is the
-    default one). A tracker's or the whole solver's answer that moves more than TRACK_GUARD ×
-    the last waypoint's step is compared with damped least squares' (:func:`_nearer`)."""
+    root where two lie close, near a singular shape), but for a full pose, whose roll damped
+    least squares does not meet. Verified like any solve; by the whole solver from the same
+    start where these do not meet the target (or the start is the default one). An answer
+    not damped least squares' own that moves more than TRACK_GUARD × the last waypoint's
+    step is compared with damped least squares' (:func:`_nearer`; not for a full pose)."""
     pr = _prepare(robot, start, target, params, out, info)
     pb = pr.pb
     tracking = params[Param.DEFAULT_START] == 0.0 and pb.opts.method == MethodCode.FABRIKC.value and pb.topo.m > 0 and pb.unreachable == Unreachable.NO.value
     free = self_motion(ts, pb.tgt)
-    nearest = tracking and not free and not pb.tgt.has_roll  # damped least squares does not meet the roll
+    nearest = tracking and not free and not pb.tgt.has_roll
     met = False
     if tracking and free:
         met, n = track(pb, ts, pr.start)
@@ -275,13 +276,12 @@ def path_row(robot, target, start, params, out, info, ts):
         _nearest(pr)
         met = True
     if not (met and info_converged(info, pb.opts.tol)):
-        nearest = False
         _solve_any(pr)
     if tracking and info_converged(info, pb.opts.tol):
         step = step_size(pb.table, pr.start, pb.out.cfg)
         last = ts.last[0]
         if not nearest and last >= 0.0 and step > TRACK_GUARD * max(last, TRACK_GUARD_FLOOR) and not pb.tgt.has_roll:
-            step = _nearer(pr, step)
+            step = _nearer(pr, step)  # damped least squares, tried already where ``nearest``
         ts.last[0] = step
 
 

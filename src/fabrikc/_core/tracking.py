@@ -135,16 +135,20 @@ def self_motion(ts, tgt):
     """Whether the robot has more variables than the target has rows: a family of shapes that
     meet it, for the tracker to choose along. Without one a waypoint's solutions are isolated,
     and the branch a path is on goes on at the nearest (``entry.path_row``)."""
-    rows = 6 if tgt.has_roll else (5 if tgt.has_dir else 3)
-    return ts.var.nx > rows
+    return ts.var.nx > _row_count(tgt)
+
+
+@leaf_kernel
+def _row_count(tgt):
+    """The target's rows: 3 (a position), 5 (with a direction), 6 (a full pose)."""
+    return 6 if tgt.has_roll else (5 if tgt.has_dir else 3)
 
 
 @leaf_kernel
 def _target_rows(tgt):
     """The TrackTarget of a Target."""
     e1, e2 = across(tgt.z)
-    rows = 6 if tgt.has_roll else (5 if tgt.has_dir else 3)
-    return TrackTarget(tgt.p, e1, e2, tgt.x, tgt.y, rows)
+    return TrackTarget(tgt.p, e1, e2, tgt.x, tgt.y, _row_count(tgt))
 
 
 @leaf_kernel
@@ -284,11 +288,11 @@ def track(pb, ts, start):
 
     The Jacobian is measured at the first step and after a step that did not halve the
     rows' norm; Broyden's update refreshes it otherwise (``lsq.broyden_update``)."""
+    if not self_motion(ts, pb.tgt):
+        return False, 0
     var = ts.var
     nx = var.nx
     tt = _target_rows(pb.tgt)
-    if not self_motion(ts, pb.tgt):
-        return False, 0
     _begin(pb, ts, start)
     model = TipModel(var, pb.base, (0.0, 0.0, 1.0), ts.ch.L, ts.ch.S, ts.R)
     _rows(model, tt, ts.x, ts.r)
