@@ -203,6 +203,22 @@ def test_an_unreachable_waypoint_does_not_break_the_path(case1):
     assert res.step[8] == pytest.approx(fabrikc.step_sizes(case1, res.configurations[6], res.configurations[8]))
 
 
+def test_a_far_waypoint_on_a_robot_without_self_motion_is_met(case2):
+    """A reachable waypoint far from the last (another random configuration's pose) on case 2:
+    from the last solution damped least squares goes to a solution or, where it does not, the
+    whole solver does; either way the waypoint is met (the reference kinematics) and its
+    step says how far the robot moved."""
+    cfgs, P, Z = smooth_path(case2, 2, 100, np.random.default_rng(6))
+    far = fabrikc.random_configurations(case2, 4, np.random.default_rng(7))
+    P, Z = P.copy(), Z.copy()
+    P[[20, 40, 60, 80]], Z[[20, 40, 60, 80]] = tip_poses(case2, far)
+    res = fabrikc.solve_path(case2, P, Z, initial=cfgs[0], lookahead=False)
+    assert res.converged.all() and np.isfinite(res.configurations).all()
+    p, z = tip_poses(case2, res.configurations)
+    assert np.abs(p - P).max() <= 1e-3 and np.abs(z - Z).max() <= 1e-5
+    assert res.jump[[20, 40, 60, 80]].all()
+
+
 def test_tendon_steps(tmp_path):
     from .test_tendons import TDCR
 
