@@ -24,7 +24,7 @@ from .chain import angles_from_chain, cfg_from_params, topology
 from .constraints import limits_of
 from .layout import DIRECTION_TOL, N_INFO, TARGET_WIDTH, TargetKind, N_PARAMS, SWITCH_FRACTION, Col, Fault, Info, Kind, KernelInfo, MethodCode, Param, SolveOptions, Unreachable, read_blob, read_params, read_snapshot, write_info
 from .paper import paper_space, solve_paper
-from .problem import Outputs, Problem, Records, problem_of, view_of
+from .problem import Outputs, Problem, Records, problem_of, view_of, with_options
 from .strategy import fabrikc_space, solve_fabrikc
 from .target import target_of
 from .tracking import TRACK_GUARD, TRACK_GUARD_FLOOR, self_motion, track, track_space
@@ -291,7 +291,7 @@ def _nearest(pr):
     and pr.info."""
     pb = pr.pb
     opts = SolveOptions(pb.opts.tol, pb.opts.max_iter, MethodCode.DLS.value, pb.opts.switch)
-    dls = Prepared(Problem(pb.table, pb.topo, pb.lim, pb.base, pb.band, pb.tgt, opts, pb.out, pb.unreachable), pr.start, pr.target, pr.info)
+    dls = Prepared(with_options(pb, opts, pb.out), pr.start, pr.target, pr.info)
     kinfo, _rec = solve_baseline(dls.pb, baseline_space(pb.lim, pb.tgt.has_dir), pr.start, Records(0, 0))
     _report(dls, kinfo)
 

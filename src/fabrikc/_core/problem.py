@@ -21,7 +21,7 @@ from .reaching import backward_phase, forward_phase
 from .target import Target, aim_of
 from .vec3 import dot, row, sub
 
-__all__ = ["RobotView", "view_of", "Problem", "Outputs", "Records", "problem_of", "limited", "note_step", "begin", "reach_recorded", "straight_only", "write_configuration"]
+__all__ = ["RobotView", "view_of", "Problem", "Outputs", "Records", "problem_of", "with_options", "limited", "note_step", "begin", "reach_recorded", "straight_only", "write_configuration"]
 
 
 class Outputs(NamedTuple):
@@ -68,6 +68,13 @@ class Records(NamedTuple):
 
     n_hist: int
     n_trace: int
+
+
+@inlined_kernel
+def with_options(pb, opts, out):
+    """The same problem solved by other options into other outputs (a baseline's run inside
+    a solve), the proof already made kept."""
+    return Problem(pb.table, pb.topo, pb.lim, pb.base, pb.band, pb.tgt, opts, out, pb.unreachable)
 
 
 @inlined_kernel

@@ -34,7 +34,7 @@ from .constraints import reach_of
 from .chain import angles_from_chain
 from .finish import FinishSpace, finish, finish_space, goal_error
 from .layout import DIRECTION_TOL, KernelInfo, MethodCode, SolveOptions, Unreachable
-from .problem import Outputs, Problem, Records, begin, reach_recorded, straight_only, write_configuration
+from .problem import Outputs, Records, begin, reach_recorded, straight_only, with_options, write_configuration
 from .proofs import pair_unreachable, wrist_unreachable
 from .shell import shell_unreachable
 from .target import roll_error
@@ -288,7 +288,7 @@ def _escape(pb, ws, pr):
         return np.inf, pr
     opts = SolveOptions(pb.opts.tol, min(ESCAPE_ITER, pb.opts.max_iter - pr.it), MethodCode.DLS.value, pb.opts.switch)
     out = Outputs(ws.esc_cfg, pb.out.hist, pb.out.trace, pb.out.steps)  # its answer here, its iterations recorded with the rest
-    info, rec = run_baseline(Problem(pb.table, pb.topo, pb.lim, pb.base, pb.band, pb.tgt, opts, out, pb.unreachable), ws.run_start, pr.rec)
+    info, rec = run_baseline(with_options(pb, opts, out), ws.run_start, pr.rec)
     pr = Progress(pr.it + info.iterations, pr.polish, pr.restarts, pr.best_err, rec, pr.proof)
     params_from_cfg(pb.table, pb.topo, pb.lim, ws.esc_cfg, ws.ch)
     for k in range(pb.topo.m):

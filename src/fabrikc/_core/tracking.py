@@ -283,13 +283,11 @@ def _goal(ts, merit):
 @leaf_kernel
 def track(pb, ts, start):
     """Solve pb's target from ``start`` (n, 3), the last waypoint's solution, by the tracker's
-    steps into pb.out.cfg; returns (met, steps). pb.out.cfg is written only when met; not
-    met at once without self-motion (:func:`self_motion`).
+    steps into pb.out.cfg; returns (met, steps). pb.out.cfg is written only when met. For a
+    robot with self-motion (:func:`self_motion`): ``entry.path_row`` solves the others.
 
     The Jacobian is measured at the first step and after a step that did not halve the
     rows' norm; Broyden's update refreshes it otherwise (``lsq.broyden_update``)."""
-    if not self_motion(ts, pb.tgt):
-        return False, 0
     var = ts.var
     nx = var.nx
     tt = _target_rows(pb.tgt)
