@@ -27,6 +27,12 @@ def case2() -> fabrikc.Robot:
     return fabrikc.load_robot(EXAMPLES / "case2.toml")
 
 
+@pytest.fixture(scope="session")
+def five_segment() -> fabrikc.Robot:
+    """The bench's five-segment arm (benchmarks/common.py): 60, 50, 40, 30, 20 mm, 90° each."""
+    return fabrikc.Robot(tuple(fabrikc.Segment.continuum(length, 90.0) for length in (60.0, 50.0, 40.0, 30.0, 20.0)), name="five-segment")
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261212)

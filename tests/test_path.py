@@ -152,11 +152,11 @@ def test_a_target_that_holds_still_leaves_the_robot_as_it_is(case1):
     assert fabrikc.step_sizes(case1, bent, res.configurations[-1]) <= 1e-9
 
 
-def test_a_slow_motion_is_followed_as_closely_as_a_fast_one():
+def test_a_slow_motion_is_followed_as_closely_as_a_fast_one(five_segment):
     """The same path sampled ten times finer is followed with steps ten times smaller: the
     pull is per unit of the target's motion, not per waypoint: a fixed pull per waypoint
     would outweigh this five-segment arm's slow motion."""
-    arm = fabrikc.Robot(tuple(fabrikc.Segment.continuum(length, 90.0) for length in (60.0, 50.0, 40.0, 30.0, 20.0)))
+    arm = five_segment
     ratios = []
     for steps in (100, 1000):
         cfgs, P, Z = smooth_path(arm, 3, steps, np.random.default_rng(1))
@@ -335,14 +335,13 @@ def test_an_event_neither_tracked_branch_mends_is_planned_on_another_solution(ca
     assert 0 < len(changed) <= 700 and changed.min() >= 550 and changed.max() < 1300  # the event at 1176; the branch joins up to 512 before
 
 
-def test_a_pull_far_along_the_self_motion_is_not_taken_in_one_step():
+def test_a_pull_far_along_the_self_motion_is_not_taken_in_one_step(five_segment):
     """Seed 21's path on the five-segment arm starts strongly bent, its direction turning
     fast: the pulled optimum lies about 3x the path's step along the self-motion from each
     waypoint's solution, and the nearest solution (damped least squares') is kept instead. The
     tracker alone never takes the pull in one step: every step within 2x the path's own (a
     guard at 3x the last step let it pass at waypoint 17, 2.1x)."""
-    robot = fabrikc.Robot(tuple(fabrikc.Segment.continuum(L, 90.0) for L in (60.0, 50.0, 40.0, 30.0, 20.0)))
-    own, alone, planned = _planned_and_alone(robot, 21)
+    own, alone, planned = _planned_and_alone(five_segment, 21)
     assert alone.converged.all() and alone.step.max() <= 2 * own
 
 
@@ -412,13 +411,13 @@ def test_a_slide_along_a_limit_on_to_the_paths_end_is_joined_to_the_branch_track
     assert changed.size and changed.min() >= 1000
 
 
-def test_a_full_pose_path_is_planned_again_too():
+def test_a_full_pose_path_is_planned_again_too(five_segment):
     """Full-pose waypoints on the five-segment arm (seed 3): the tracker alone steps over 3x
     the path's own largest step; with the look-ahead (its blends solved by FABRIKc, the roll
     met) within 2x, every waypoint's frame checked by the reference kinematics."""
     from benchmarks._reference import rotation_angles, tip_frames
 
-    arm = fabrikc.Robot(tuple(fabrikc.Segment.continuum(length, 90.0) for length in (60.0, 50.0, 40.0, 30.0, 20.0)))
+    arm = five_segment
     cfgs, _P, _Z = smooth_path(arm, 11, 100, np.random.default_rng(3))
     p, frames = tip_frames(arm, cfgs)
     own = fabrikc.step_sizes(arm, cfgs[:-1], cfgs[1:]).max()
